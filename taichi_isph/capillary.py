@@ -1,0 +1,185 @@
+"""Pairwise-force capillarity (Tartakovsky & Meakin 2005, Phys. Rev. E 72, 026301; Nair & Pöschel 2017).
+
+Every pair of particles closer than the cutoff r_c feels a central force
+
+    F_ij = s_ij f(r_ij / r_c) r_ij / r_ij            (paper eq. 3; positive = repulsive)
+
+with a strength s_ll between two liquid particles and s_sl between a liquid and a solid particle
+(solid–solid pairs feel none). The profile f is a model choice (physics.md §3, §10–11):
+
+* ``cosine``  f(q) = cos(3πq/2), the paper's eq. 3 (repulsive for q < 1/3). Its force has a kink at the
+  cutoff (f'(1) ≠ 0), which makes the resting particle liquid an elastic solid.
+* ``smooth``  f(q) = −q(1−q)³, an attractive well with f = f' = 0 at the cutoff (C² at r_c).
+
+Calibration. The mean-field (Kirkwood–Buff) surface tension of a sharp interface of a uniform
+particle liquid of number density n = dx^−d (physics.md §3, paper eqs. 4–5) is
+
+    3D:  σ_mf = −(π n² / 8) ∫₀^{r_c} r⁴ F(r) dr       2D:  σ_mf = −(n² / 3) ∫₀^{r_c} r³ F(r) dr
+
+and its virial (mechanical) bulk pressure is P_v = (n² S_d / 2d) ∫₀^{r_c} r^d F(r) dr, S_2 = 2π, S_3 = 4π.
+In ISPH the symmetric pressure gradient acting on the ≈ −P_v bulk pressure lowers the effective σ
+(physics.md §11), so the engine multiplies σ_mf by a *measured* factor κ = σ_eff/σ_mf from Laplace fits,
+stored in ``CALIBRATION`` below with the command that reproduces it. The adhesion follows Young's law
+(paper eq. 6): cos θ = (−s_ll + 2 s_sl)/s_ll  ⇒  s_sl = s_ll (1 + cos θ)/2.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import taichi as ti
+from scipy.integrate import quad
+
+_SPHERE_AREA = {2: 2.0 * math.pi, 3: 4.0 * math.pi}
+
+
+@ti.data_oriented
+class CosineProfile:
+    """f(q) = cos(3πq/2): Tartakovsky & Meakin (2005), Nair & Pöschel (2017) eq. 3."""
+
+    name = "cosine"
+    recommended_rc_over_dx = 4.0
+    recommended_h_over_dx = 1.5
+
+    @staticmethod
+    def shape(q):
+        q = np.asarray(q, dtype=float)
+        return np.where(q <= 1.0, np.cos(1.5 * np.pi * q), 0.0)
+
+    @staticmethod
+    @ti.func
+    def shape_ti(q):
+        return ti.cos(1.5 * math.pi * q)
+
+
+@ti.data_oriented
+class SmoothWellProfile:
+    """f(q) = −q(1−q)³: attractive well with f = f' = 0 at the cutoff (physics.md §3, §11)."""
+
+    name = "smooth"
+    recommended_rc_over_dx = 6.0
+    recommended_h_over_dx = 2.0
+
+    @staticmethod
+    def shape(q):
+        q = np.asarray(q, dtype=float)
+        return np.where(q <= 1.0, -q * (1.0 - q) ** 3, 0.0)
+
+    @staticmethod
+    @ti.func
+    def shape_ti(q):
+        return -q * (1.0 - q) ** 3
+
+
+PROFILES = {p.name: p for p in (CosineProfile, SmoothWellProfile)}
+
+
+def get_profile(name: str):
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise ValueError(f"capillary profile {name!r} unknown; allowed: {sorted(PROFILES)}") from None
+
+
+def _moment(profile, k: int) -> float:
+    """∫₀¹ q^k f(q) dq."""
+    return quad(lambda q: q**k * float(profile.shape(q)), 0.0, 1.0, limit=200)[0]
+
+
+def mean_field_sigma(profile, dim: int, s: float, rc: float, dx: float) -> float:
+    """σ_mf for strength s (physics.md §3). 3D: s in N, σ in N/m. 2D: s and σ per unit depth (N/m)."""
+    if dim == 3:
+        return -(math.pi / 8.0) * s * rc**5 * _moment(profile, 4) / dx**6
+    if dim == 2:
+        return -(1.0 / 3.0) * s * rc**4 * _moment(profile, 3) / dx**4
+    raise ValueError(f"dim={dim} not allowed; allowed: 2 or 3")
+
+
+def virial_pressure(profile, dim: int, s: float, rc: float, dx: float) -> float:
+    """Mean-field mechanical pressure of the pairwise force in a uniform bulk (negative: cohesive)."""
+    n = dx ** (-dim)
+    return n**2 * _SPHERE_AREA[dim] / (2 * dim) * s * rc ** (dim + 1) * _moment(profile, dim)
+
+
+# Measured σ_eff/σ_mf per (profile, dim, r_c/dx, h/dx): Laplace slope of the static-drop centre pressure
+# against curvature (tools/calibrate_sigma.py). Keys absent here fall back to 1.0 with a warning flag.
+CALIBRATION: dict[tuple[str, int, float, float], float] = {}
+
+
+def calibration_factor(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: float) -> float | None:
+    return CALIBRATION.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
+
+
+@dataclass(frozen=True)
+class PairStrengths:
+    """Strengths s_ll, s_sl that give surface tension σ and contact angle θ (paper eqs. 5–6)."""
+
+    s_ll: float
+    s_sl: float
+    kappa: float  # σ_eff/σ_mf used (1.0 if uncalibrated)
+    calibrated: bool
+
+    @classmethod
+    def from_sigma_theta(
+        cls, profile, dim: int, sigma: float, theta_deg: float, rc: float, h: float, dx: float,
+        kappa: float | None = None,
+    ) -> "PairStrengths":
+        if sigma < 0:
+            raise ValueError(f"surface tension sigma={sigma} not allowed; allowed: sigma >= 0 N/m")
+        if not 0.0 < theta_deg < 180.0:
+            raise ValueError(f"contact angle theta={theta_deg} deg not allowed; allowed: 0 < theta < 180 deg")
+        calibrated = True
+        if kappa is None:
+            kappa = calibration_factor(profile.name, dim, rc / dx, h / dx)
+            if kappa is None:
+                kappa, calibrated = 1.0, False
+        sigma_per_s = mean_field_sigma(profile, dim, 1.0, rc, dx) * kappa
+        s_ll = sigma / sigma_per_s
+        s_sl = s_ll * (1.0 + math.cos(math.radians(theta_deg))) / 2.0  # eq. 6
+        return cls(s_ll=s_ll, s_sl=s_sl, kappa=kappa, calibrated=calibrated)
+
+
+@ti.data_oriented
+class PairwiseForce:
+    """Acceleration of eq. 3 on every particle: liquid–liquid pairs with s_ll, liquid–solid with s_sl.
+
+    Computed for liquid *and* solid particles, so that the force on a rigid body is the exact reaction
+    of what it does to the liquid. Pairwise and antisymmetric: conserves linear and angular momentum.
+    """
+
+    def __init__(self, particles, neighbours, profile, rc: float, mass: float, strengths: PairStrengths):
+        self.ps, self.nb, self.profile = particles, neighbours, profile
+        self.rc, self.inv_m = rc, 1.0 / mass
+        self.s_ll = ti.field(float, ())
+        self.s_sl = ti.field(float, ())
+        self.set_strengths(strengths)
+
+    def set_strengths(self, strengths: PairStrengths) -> None:
+        self.strengths = strengths
+        self.s_ll[None] = strengths.s_ll
+        self.s_sl[None] = strengths.s_sl
+
+    @ti.kernel
+    def add(self, n: ti.i32):
+        """a_i += Σ_j s_ij f(r/r_c) r̂_ij / m;  a_pf_i = the same term alone."""
+        x, kind = ti.static(self.ps.x, self.ps.kind)
+        nb = self.nb
+        s_ll, s_sl = self.s_ll[None], self.s_sl[None]
+        for i in range(n):
+            f = ti.Vector.zero(float, x.n)
+            ki = kind[i]
+            for k in range(nb.nn[i]):
+                j = nb.nbr[i, k]
+                kj = kind[j]
+                s = 0.0
+                if ki == 0 and kj == 0:
+                    s = s_ll
+                elif ki == 0 or kj == 0:
+                    s = s_sl
+                if s != 0.0:
+                    r_ij = nb.disp(x[i], x[j])
+                    r = r_ij.norm()
+                    if r < self.rc:
+                        f += s * self.profile.shape_ti(r / self.rc) / r * r_ij
+            self.ps.a_pf[i] = f * self.inv_m
+            self.ps.a[i] += f * self.inv_m

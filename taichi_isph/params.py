@@ -1,0 +1,117 @@
+"""Validated, frozen parameters of a simulation (SI units throughout)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+
+
+def _check(name: str, value, ok: bool, allowed: str) -> None:
+    if not ok:
+        raise ValueError(f"parameter {name}={value!r} not allowed; allowed: {allowed}")
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Physical and numerical parameters. Every field is checked in ``__post_init__``."""
+
+    dim: int = 2                              # 2 or 3
+    dx: float = 1.0e-5                        # initial particle spacing [m]
+    rho0: float = 1000.0                      # liquid (and wall-particle) density [kg/m³]
+    mu: float = 1.0e-3                        # dynamic viscosity [Pa s]
+    sigma: float = 0.072                      # surface tension [N/m]
+    theta_deg: float = 90.0                   # static contact angle on walls [deg], Young (eq. 6)
+    gravity: tuple[float, ...] = (0.0, 0.0)   # body acceleration [m/s²]
+    profile: str = "smooth"                   # pairwise profile: "smooth" or "cosine" (capillary.py)
+    h_over_dx: float | None = None            # smoothing length h/dx (None: the profile's recommendation)
+    rc_over_dx: float | None = None           # pairwise cutoff r_c/dx (None: the profile's recommendation)
+    kappa: float | None = None                # σ_eff/σ_mf; None: the measured table in capillary.py
+    domain_lo: tuple[float, ...] = (0.0, 0.0)  # cell-grid box [m]; periodic axes wrap on it
+    domain_hi: tuple[float, ...] = (1.0e-3, 1.0e-3)
+    periodic: tuple[bool, ...] = (False, False)
+    wall_pressure: str = "extrapolate"        # "extrapolate" (Adami 2012 + pairwise term) or "ppe"
+    cg_tol: float = 1.0e-6                    # relative residual of the pressure solve
+    cg_max_iter: int = 500
+    density_relax: float = 0.05               # compression-only density-invariance weight (physics.md §4)
+    cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
+    dt_safety: float = 1.0                    # multiplies every Δt limit (≤ 1 is stable by construction)
+    dt_max: float = math.inf                  # optional hard cap on Δt [s]
+    max_neighbours: int = 0                   # neighbour-list capacity (0: from the packing estimate)
+    capacity: int = 0                         # particle capacity (0: the initial count)
+    extra: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self):
+        _check("dim", self.dim, self.dim in (2, 3), "2 or 3")
+        _check("dx", self.dx, self.dx > 0 and math.isfinite(self.dx), "dx > 0 m")
+        _check("rho0", self.rho0, self.rho0 > 0, "rho0 > 0 kg/m^3")
+        _check("mu", self.mu, self.mu >= 0, "mu >= 0 Pa s")
+        _check("sigma", self.sigma, self.sigma >= 0, "sigma >= 0 N/m")
+        _check("theta_deg", self.theta_deg, 0.0 < self.theta_deg < 180.0, "0 < theta_deg < 180")
+        from .capillary import PROFILES
+
+        _check("profile", self.profile, self.profile in PROFILES, f"one of {sorted(PROFILES)}")
+        for name in ("gravity", "domain_lo", "domain_hi", "periodic"):
+            v = getattr(self, name)
+            _check(name, v, len(v) == self.dim, f"a tuple of length dim={self.dim}")
+        for a in range(self.dim):
+            _check("domain_hi", self.domain_hi, self.domain_hi[a] > self.domain_lo[a], "domain_hi > domain_lo")
+        if self.h_over_dx is not None:
+            _check("h_over_dx", self.h_over_dx, 1.0 <= self.h_over_dx <= 4.0, "1 <= h_over_dx <= 4")
+        if self.rc_over_dx is not None:
+            _check("rc_over_dx", self.rc_over_dx, 1.5 <= self.rc_over_dx <= 12.0, "1.5 <= rc_over_dx <= 12")
+        if self.kappa is not None:
+            _check("kappa", self.kappa, 0.0 < self.kappa <= 2.0, "0 < kappa <= 2")
+        _check("wall_pressure", self.wall_pressure, self.wall_pressure in ("extrapolate", "ppe"),
+               "'extrapolate' or 'ppe'")
+        _check("cg_tol", self.cg_tol, 0 < self.cg_tol < 1, "0 < cg_tol < 1")
+        _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")
+        _check("density_relax", self.density_relax, 0 <= self.density_relax <= 1, "0 <= density_relax <= 1")
+        _check("cfl", self.cfl, 0 < self.cfl <= 0.5, "0 < cfl <= 0.5")
+        _check("dt_safety", self.dt_safety, 0 < self.dt_safety <= 4.0, "0 < dt_safety <= 4")
+        _check("dt_max", self.dt_max, self.dt_max > 0, "dt_max > 0 s")
+
+    # -- derived --------------------------------------------------------------------------------
+    @property
+    def h(self) -> float:
+        from .capillary import get_profile
+
+        r = self.h_over_dx if self.h_over_dx is not None else get_profile(self.profile).recommended_h_over_dx
+        return r * self.dx
+
+    @property
+    def rc(self) -> float:
+        from .capillary import get_profile
+
+        r = self.rc_over_dx if self.rc_over_dx is not None else get_profile(self.profile).recommended_rc_over_dx
+        return r * self.dx
+
+    @property
+    def particle_volume(self) -> float:
+        return self.dx**self.dim
+
+    @property
+    def mass(self) -> float:
+        return self.rho0 * self.particle_volume
+
+    # -- construction ---------------------------------------------------------------------------
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in fields(cls) if f.name != "extra"]
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SimParams:
+        unknown = sorted(set(d) - set(cls.field_names()))
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {unknown}; allowed: {cls.field_names()}")
+        d = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+        return cls(**d)
+
+    def replace(self, **changes) -> SimParams:
+        unknown = sorted(set(changes) - set(self.field_names()))
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {unknown}; allowed: {self.field_names()}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.field_names()}

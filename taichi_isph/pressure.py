@@ -1,0 +1,233 @@
+"""Pressure projection of ISPH with the improved free-surface treatment (physics.md §4–6).
+
+PPE (Cummins & Rudman 1999, J. Comput. Phys. 152, 584), written as A p = b with A symmetric
+positive definite:
+
+    (A p)_i = D_i p_i − Σ_j B_ij p_j,   B_ij = −8 m/(ρ_i+ρ_j)² · r_ij·∇_iW_ij / (r_ij² + 0.01 h²)  (≥ 0)
+    b_i     = −∇·u*_i / Δt + α max(ρ_i − ρ_ref, 0) / (ρ_ref Δt²)
+
+with the divergence in difference form ∇·u*_i = Σ_j V_j (u*_j − u*_i)·∇_iW_ij (no spurious source
+for uniform motion at a truncated surface) and the compression-only density-invariance term of
+weight α (Shao & Lo 2003, Adv. Water Resour. 26, 787). Free surface (Nair & Tomar 2014, Comput.
+Fluids 102, 304): the missing support of a surface particle is filled with p = 0 ghosts, so
+D_i = max(Σ_j B_ij, A_full), with A_full the diagonal of a full-support particle *measured on the
+lattice*; no surface detector enters the PPE. Solved by Jacobi-preconditioned CG, warm-started.
+
+Walls (physics.md §6), two treatments, never clamped to p ≥ 0:
+* ``extrapolate``: p_w = Σ_f W_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)] / Σ_f W_wf (Adami et al.
+  2012, J. Comput. Phys. 231, 7057, with the pairwise acceleration added); lagged by one step in the PPE.
+* ``ppe``: wall particles are PPE unknowns with their prescribed velocity in u*.
+
+Pressure gradient: the symmetric, momentum-conserving form (paper eq. 2)
+    a_i^p = −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇_iW_ij        (ρ = ρ0: incompressible)
+"""
+
+import numpy as np
+import taichi as ti
+
+from . import kernels
+from .particles import LIQUID, WALL
+
+
+def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dict[str, float]:
+    """Full-support sums on the square/cubic lattice: ρ_ref = m Σ W and A_full = Σ_j B_ij."""
+    n = int(np.ceil(2.0 * h / dx)) + 1
+    g = np.arange(-n, n + 1) * dx
+    pts = np.stack(np.meshgrid(*([g] * dim), indexing="ij"), axis=-1).reshape(-1, dim)
+    r = np.linalg.norm(pts, axis=1)
+    rho_ref = mass * kernels.w_np(r, h, dim).sum()
+    rr = r[r > 0]
+    b = -2.0 * mass / rho0**2 * rr * kernels.dw_dr_np(rr, h, dim) / (rr**2 + 0.01 * h * h)
+    return {"rho_ref": float(rho_ref), "a_full": float(b.sum())}
+
+
+@ti.data_oriented
+class PressureProjection:
+    def __init__(self, particles, neighbours, params):
+        self.ps, self.nb = particles, neighbours
+        self.dim = params.dim
+        self.h = params.h
+        self.a_d = kernels.alpha(params.dim, params.h)
+        self.mass, self.rho0 = params.mass, params.rho0
+        self.vol = params.particle_volume
+        self.alpha = params.density_relax
+        self.tol, self.max_iter = params.cg_tol, params.cg_max_iter
+        self.walls_in_ppe = params.wall_pressure == "ppe"
+        sums = lattice_sums(params.dim, params.dx, params.h, params.mass, params.rho0)
+        self.rho_ref, self.a_full = sums["rho_ref"], sums["a_full"]
+        cap = particles.capacity
+        self.solved = ti.field(ti.i32, cap)     # 1: p is a PPE unknown
+        self.diag = ti.field(float, cap)        # D_i
+        self.b = ti.field(float, cap)
+        self.r = ti.field(float, cap)
+        self.z = ti.field(float, cap)
+        self.d = ti.field(float, cap)
+        self.q = ti.field(float, cap)
+        self.dot = ti.field(float, ())
+        self.iterations = 0
+        self.residual = 0.0
+
+    # -- B_ij -------------------------------------------------------------------------------------
+    @ti.func
+    def coef(self, r_ij):
+        r = r_ij.norm()
+        return -2.0 * self.mass / self.rho0**2 * r * kernels.dw_dr(r, self.h, self.a_d) / (
+            r * r + 0.01 * self.h * self.h)
+
+    @ti.kernel
+    def density(self, n: ti.i32):
+        """Kernel-summation density ρ_i = Σ_j m W_ij (all kinds), for the density-invariance term."""
+        x = ti.static(self.ps.x)
+        nb = self.nb
+        for i in range(n):
+            s = self.mass * kernels.w(0.0, self.h, self.a_d)
+            for k in range(nb.nn_kernel[i]):
+                j = nb.nbr[i, k]
+                s += self.mass * kernels.w(nb.disp(x[i], x[j]).norm(), self.h, self.a_d)
+            self.ps.rho[i] = s
+
+    @ti.kernel
+    def _assemble(self, n: ti.i32, dt: float):
+        x, v, kind = ti.static(self.ps.x, self.ps.v, self.ps.kind)
+        nb = self.nb
+        for i in range(n):
+            solved = 0
+            if kind[i] == LIQUID:
+                solved = 1
+            elif ti.static(self.walls_in_ppe) and kind[i] == WALL:
+                solved = 1
+            self.solved[i] = solved
+        for i in range(n):
+            diag, div, known = 0.0, 0.0, 0.0
+            if self.solved[i]:
+                for k in range(nb.nn_kernel[i]):
+                    j = nb.nbr[i, k]
+                    r_ij = nb.disp(x[i], x[j])
+                    r = r_ij.norm()
+                    grad = kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
+                    bij = self.coef(r_ij)
+                    diag += bij
+                    div += self.vol * (v[j] - v[i]).dot(grad)
+                    if not self.solved[j]:
+                        known += bij * self.ps.p[j]
+                rhs = -div / dt + known
+                if kind[i] == LIQUID:
+                    rhs += self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
+                self.b[i] = rhs
+                self.diag[i] = ti.max(diag, self.a_full)
+            else:
+                self.b[i] = 0.0
+                self.diag[i] = 1.0
+
+    @ti.func
+    def _apply(self, src: ti.template(), i):
+        """(A src)_i for a solved particle i."""
+        x = ti.static(self.ps.x)
+        nb = self.nb
+        s = self.diag[i] * src[i]
+        for k in range(nb.nn_kernel[i]):
+            j = nb.nbr[i, k]
+            if self.solved[j]:
+                s -= self.coef(nb.disp(x[i], x[j])) * src[j]
+        return s
+
+    @ti.kernel
+    def _cg_init(self, n: ti.i32) -> ti.types.vector(2, float):
+        rz, bb = 0.0, 0.0
+        for i in range(n):
+            if self.solved[i]:
+                res = self.b[i] - self._apply(self.ps.p, i)
+                self.r[i] = res
+                self.z[i] = res / self.diag[i]
+                self.d[i] = self.z[i]
+                rz += res * self.z[i]
+                bb += self.b[i] * self.b[i]
+            else:
+                self.r[i] = 0.0
+                self.z[i] = 0.0
+                self.d[i] = 0.0
+        return ti.Vector([rz, bb])
+
+    @ti.kernel
+    def _cg_matvec(self, n: ti.i32) -> float:
+        dq = 0.0
+        for i in range(n):
+            if self.solved[i]:
+                self.q[i] = self._apply(self.d, i)
+                dq += self.d[i] * self.q[i]
+        return dq
+
+    @ti.kernel
+    def _cg_update(self, n: ti.i32, alpha: float) -> ti.types.vector(2, float):
+        rz, rr = 0.0, 0.0
+        for i in range(n):
+            if self.solved[i]:
+                self.ps.p[i] += alpha * self.d[i]
+                self.r[i] -= alpha * self.q[i]
+                self.z[i] = self.r[i] / self.diag[i]
+                rz += self.r[i] * self.z[i]
+                rr += self.r[i] * self.r[i]
+        return ti.Vector([rz, rr])
+
+    @ti.kernel
+    def _cg_direction(self, n: ti.i32, beta: float):
+        for i in range(n):
+            if self.solved[i]:
+                self.d[i] = self.z[i] + beta * self.d[i]
+
+    def solve(self, dt: float, n: int) -> None:
+        """Assemble and solve the PPE; p warm-starts from the previous step."""
+        self._assemble(n, dt)
+        rz, bb = self._cg_init(n)
+        bnorm = max(np.sqrt(bb), 1e-300)
+        it, rnorm = 0, np.sqrt(max(rz, 0.0))
+        rr = None
+        while it < self.max_iter:
+            dq = self._cg_matvec(n)
+            if dq <= 0.0:
+                break
+            alpha = rz / dq
+            rz_new, rr = self._cg_update(n, alpha)
+            it += 1
+            rnorm = np.sqrt(rr)
+            if rnorm <= self.tol * bnorm:
+                break
+            self._cg_direction(n, rz_new / rz)
+            rz = rz_new
+        self.iterations = it
+        self.residual = float(rnorm / bnorm) if rr is not None else 0.0
+
+    # -- walls and gradient -----------------------------------------------------------------------
+    @ti.kernel
+    def extrapolate_walls(self, n: ti.i32, g: ti.template()):
+        """Adami et al. (2012) eq. 27 with the pairwise acceleration (physics.md §6, §10)."""
+        x, kind = ti.static(self.ps.x, self.ps.kind)
+        nb = self.nb
+        for i in range(n):
+            if kind[i] != LIQUID and not self.solved[i]:
+                num, den = 0.0, 0.0
+                for k in range(nb.nn_kernel[i]):
+                    j = nb.nbr[i, k]
+                    if kind[j] == LIQUID:
+                        r_wj = nb.disp(x[i], x[j])
+                        wgt = kernels.w(r_wj.norm(), self.h, self.a_d)
+                        body = self.ps.a_pf[j] + g[None]
+                        num += wgt * (self.ps.p[j] + self.rho0 * body.dot(r_wj))
+                        den += wgt
+                self.ps.p[i] = num / den if den > 0.0 else 0.0
+
+    @ti.kernel
+    def correct(self, n: ti.i32, dt: float):
+        """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles."""
+        x, kind, p = ti.static(self.ps.x, self.ps.kind, self.ps.p)
+        nb = self.nb
+        c = self.mass / self.rho0**2
+        for i in range(n):
+            if kind[i] == LIQUID:
+                acc = ti.Vector.zero(float, self.dim)
+                for k in range(nb.nn_kernel[i]):
+                    j = nb.nbr[i, k]
+                    r_ij = nb.disp(x[i], x[j])
+                    r = r_ij.norm()
+                    acc -= c * (p[i] + p[j]) * kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
+                self.ps.v[i] += dt * acc

@@ -1,0 +1,231 @@
+"""The ISPH simulation: holds the models, advances them with ``step()`` and drives ``run()``.
+
+Taichi must be initialised (``ti.init``) by the entry point before a Simulation is made.
+"""
+
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import taichi as ti
+
+from . import capillary
+from .neighbours import NeighbourList
+from .params import SimParams
+from .particles import KIND_NAMES, LIQUID, Particles
+from .pressure import PressureProjection
+from .timestep import TimeStep
+from .viscosity import MorrisViscosity
+
+
+class SimulationBlewUp(RuntimeError):
+    """The state became non-physical; the last good checkpoint (if any) is kept on disk."""
+
+
+@dataclass
+class Observer:
+    """Calls ``fn(sim)`` every ``every`` seconds of simulated time (and at t = 0 and at the end)."""
+
+    every: float
+    fn: Callable
+    next_t: float = 0.0
+
+
+@ti.data_oriented
+class Simulation:
+    def __init__(self, params: SimParams, x: np.ndarray, kind: np.ndarray, v: np.ndarray | None = None,
+                 body: np.ndarray | None = None, p: np.ndarray | None = None):
+        self.params = params
+        d = params.dim
+        x = np.asarray(x, dtype=np.float64)
+        kind = np.asarray(kind, dtype=np.int32)
+        if not np.any(kind == LIQUID):
+            raise ValueError("no liquid particle; allowed: at least one particle of kind LIQUID")
+        capacity = params.capacity or len(x)
+        self.particles = Particles(d, capacity)
+        self.particles.set(x, kind, v=v, body=body, p=p)
+        radius = max(params.rc, 2.0 * params.h)
+        k_cap = params.max_neighbours or NeighbourList.estimate_capacity(d, radius / params.dx)
+        self.neighbours = NeighbourList(
+            d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
+            kernel_radius=2.0 * params.h, max_neighbours=k_cap,
+            deterministic=ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64))
+        self.gravity = ti.Vector.field(d, float, ())
+        self.gravity[None] = params.gravity
+        profile = capillary.get_profile(params.profile)
+        self.strengths = capillary.PairStrengths.from_sigma_theta(
+            profile, d, params.sigma, params.theta_deg, params.rc, params.h, params.dx, kappa=params.kappa)
+        self.capillary = capillary.PairwiseForce(self.particles, self.neighbours, profile, params.rc,
+                                                 params.mass, self.strengths)
+        self.viscosity = MorrisViscosity(self.particles, self.neighbours, params)
+        self.pressure = PressureProjection(self.particles, self.neighbours, params)
+        self.timestep = TimeStep(self.particles, params)
+        self.t = 0.0
+        self.steps = 0
+        self.dt = 0.0
+        self.wall_time = 0.0
+
+    @property
+    def n(self) -> int:
+        return self.particles.n
+
+    # -- the algorithm ----------------------------------------------------------------------------
+    def step(self) -> None:
+        """One projection step (physics.md §4)."""
+        n = self.n
+        dt = self.timestep.limit(n)
+        self.neighbours.build(self.particles.x, n)        # neighbours at x^n
+        self.pressure.density(n)                           # ρ_i for the density-invariance term
+        self._gravity(n)                                   # a = g
+        self.viscosity.add(n)                              # + Morris viscosity, eq. 2
+        self.capillary.add(n)                              # + pairwise force, eq. 3
+        self._predict(n, dt)                               # u* = u^n + Δt a
+        self.pressure.solve(dt, n)                         # PPE with free-surface diagonal
+        if not self.pressure.walls_in_ppe:
+            self.pressure.extrapolate_walls(n, self.gravity)
+        self.pressure.correct(n, dt)                       # u^{n+1} = u* − Δt ∇p/ρ
+        self._advect(n, dt)                                # x^{n+1} = x^n + Δt (u^n + u^{n+1})/2
+        self.dt = dt
+        self.t += dt
+        self.steps += 1
+
+    @ti.kernel
+    def _gravity(self, n: ti.i32):
+        for i in range(n):
+            self.particles.a[i] = self.gravity[None]
+
+    @ti.kernel
+    def _predict(self, n: ti.i32, dt: float):
+        ps = self.particles
+        for i in range(n):
+            ps.v0[i] = ps.v[i]
+            if ps.kind[i] == LIQUID:
+                ps.v[i] += dt * ps.a[i]
+
+    @ti.kernel
+    def _advect(self, n: ti.i32, dt: float):
+        ps = self.particles
+        nb = self.neighbours
+        for i in range(n):
+            if ps.kind[i] == LIQUID:
+                ps.x[i] += 0.5 * dt * (ps.v0[i] + ps.v[i])
+                for a in ti.static(range(ps.dim)):
+                    if ti.static(nb.periodic[a]):
+                        ps.x[i][a] -= nb.length[a] * ti.floor((ps.x[i][a] - nb.lo[a]) / nb.length[a])
+
+    # -- state ------------------------------------------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        return self.particles.to_numpy()
+
+    def liquid_positions(self) -> np.ndarray:
+        s = self.state()
+        return s["x"][s["kind"] == LIQUID]
+
+    def diagnostics(self) -> dict:
+        return {"t": self.t, "step": self.steps, "dt": self.dt, "dt_limit": self.timestep.binding,
+                "cg_iterations": self.pressure.iterations, "cg_residual": self.pressure.residual,
+                "umax": self.timestep.vmax, "max_neighbours": int(self.neighbours.max_count[None])}
+
+    def save_checkpoint(self, path) -> None:
+        from .io import save_checkpoint
+
+        s = self.state()
+        arrays = {k: s[k] for k in ("x", "v", "p", "kind", "body")}
+        meta = {"t": self.t, "steps": self.steps, "dt": self.dt,
+                "params": json.loads(json.dumps(self.params.to_dict(), default=_json_default))}
+        save_checkpoint(path, arrays, meta)
+
+    @classmethod
+    def from_checkpoint(cls, path, **param_changes) -> "Simulation":
+        from .io import load_checkpoint
+
+        arrays, meta = load_checkpoint(path)
+        pd = meta["params"]
+        pd["dt_max"] = math.inf if pd.get("dt_max") in (None, "inf") else pd["dt_max"]
+        params = SimParams.from_dict(pd).replace(**param_changes)
+        sim = cls(params, arrays["x"], arrays["kind"], v=arrays["v"], body=arrays["body"], p=arrays["p"])
+        sim.t, sim.steps, sim.dt = meta["t"], meta["steps"], meta["dt"]
+        return sim
+
+    def vtu_fields(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        s = self.state()
+        return s["x"], {"v": s["v"], "p": s["p"], "rho": s["rho"], "kind": s["kind"].astype(np.int32)}
+
+    # -- driver -----------------------------------------------------------------------------------
+    def run(self, t_end: float, observers: Iterable[Observer] = (), *, output_dir=None,
+            frame_every: float | None = None, checkpoint_every: float | None = None,
+            max_steps: int | None = None, progress: bool | None = None) -> None:
+        """Advance to ``t_end`` [s]. VTU frames (+ .pvd) and checkpoints go to ``output_dir``."""
+        from tqdm import tqdm
+
+        observers = list(observers)
+        series = None
+        out = Path(output_dir) if output_dir is not None else None
+        if out is not None and frame_every:
+            from .io import PvdSeries
+
+            series = PvdSeries(out, "particles")
+        next_frame = self.t
+        next_ckpt = self.t + (checkpoint_every or math.inf)
+        ckpt_path = out / "checkpoint.npz" if out is not None else None
+        if progress is None:
+            progress = sys.stderr.isatty()
+        bar = tqdm(total=t_end, initial=min(self.t, t_end), unit="s", disable=not progress,
+                   bar_format="{l_bar}{bar}| t={n:.3e}/{total:.3e} s [{elapsed}<{remaining}] {postfix}")
+        start = time.perf_counter()
+        steps0 = self.steps
+        try:
+            while True:
+                for ob in observers:
+                    if self.t >= ob.next_t - 1e-15:
+                        ob.fn(self)
+                        ob.next_t = self.t + ob.every
+                if series is not None and self.t >= next_frame - 1e-15:
+                    series.add(self.t, *self.vtu_fields())
+                    next_frame = self.t + frame_every
+                if self.t >= t_end or (max_steps is not None and self.steps - steps0 >= max_steps):
+                    break
+                try:
+                    self.step()
+                    self._check_health()
+                except (FloatingPointError, OverflowError) as err:
+                    kept = f"; last good checkpoint kept at {ckpt_path}" if ckpt_path and ckpt_path.exists() else ""
+                    raise SimulationBlewUp(f"t={self.t:.6e} s step={self.steps}: {err}; "
+                                           f"diagnostics={self.diagnostics()}{kept}") from err
+                if ckpt_path is not None and self.t >= next_ckpt:
+                    self.save_checkpoint(ckpt_path)
+                    next_ckpt = self.t + checkpoint_every
+                bar.update(min(self.t, t_end) - bar.n)
+                if progress and self.steps % 20 == 0:
+                    rate = (self.steps - steps0) / max(time.perf_counter() - start, 1e-9)
+                    bar.set_postfix_str(f"{rate:.0f} steps/s, CG {self.pressure.iterations}, "
+                                        f"dt by {self.timestep.binding}")
+        finally:
+            bar.close()
+            self.wall_time += time.perf_counter() - start
+        for ob in observers:
+            if self.t < ob.next_t - ob.every + 1e-15:  # last call was before the end
+                ob.fn(self)
+
+    def _check_health(self) -> None:
+        if self.pressure.residual > 1e-2 and self.pressure.iterations >= self.params.cg_max_iter:
+            raise FloatingPointError(f"pressure solve did not converge (residual {self.pressure.residual:.2e} "
+                                     f"after {self.pressure.iterations} iterations)")
+        if not math.isfinite(self.pressure.residual):
+            raise FloatingPointError("non-finite pressure residual")
+
+
+def _json_default(o):
+    if isinstance(o, float) and math.isinf(o):
+        return "inf"
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(f"not JSON-serialisable: {o!r}")
+
+
+__all__ = ["Simulation", "Observer", "SimulationBlewUp", "KIND_NAMES"]
