@@ -103,7 +103,13 @@ def virial_pressure(profile, dim: int, s: float, rc: float, dx: float) -> float:
 
 # Measured σ_eff/σ_mf per (profile, dim, r_c/dx, h/dx): Laplace slope of the static-drop centre pressure
 # against curvature (tools/calibrate_sigma.py). Keys absent here fall back to 1.0 with a warning flag.
-CALIBRATION: dict[tuple[str, int, float, float], float] = {}
+def _load_calibration() -> dict[tuple[str, int, float, float], float]:
+    from .calibration import load_table
+
+    return load_table()
+
+
+CALIBRATION: dict[tuple[str, int, float, float], float] = _load_calibration()
 
 
 def calibration_factor(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: float) -> float | None:

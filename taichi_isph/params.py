@@ -26,11 +26,11 @@ class SimParams:
     profile: str = "smooth"                   # pairwise profile: "smooth" or "cosine" (capillary.py)
     h_over_dx: float | None = None            # smoothing length h/dx (None: the profile's recommendation)
     rc_over_dx: float | None = None           # pairwise cutoff r_c/dx (None: the profile's recommendation)
+    viscosity: str = "morris"                 # "morris" (paper eq. 2) or "monaghan" (central: conserves L)
     kappa: float | None = None                # σ_eff/σ_mf; None: the measured table in capillary.py
     domain_lo: tuple[float, ...] = (0.0, 0.0)  # cell-grid box [m]; periodic axes wrap on it
     domain_hi: tuple[float, ...] = (1.0e-3, 1.0e-3)
     periodic: tuple[bool, ...] = (False, False)
-    wall_pressure: str = "extrapolate"        # "extrapolate" (Adami 2012 + pairwise term) or "ppe"
     cg_tol: float = 1.0e-6                    # relative residual of the pressure solve
     cg_max_iter: int = 500
     density_relax: float = 0.05               # compression-only density-invariance weight (physics.md §4)
@@ -62,8 +62,7 @@ class SimParams:
             _check("rc_over_dx", self.rc_over_dx, 1.5 <= self.rc_over_dx <= 12.0, "1.5 <= rc_over_dx <= 12")
         if self.kappa is not None:
             _check("kappa", self.kappa, 0.0 < self.kappa <= 2.0, "0 < kappa <= 2")
-        _check("wall_pressure", self.wall_pressure, self.wall_pressure in ("extrapolate", "ppe"),
-               "'extrapolate' or 'ppe'")
+        _check("viscosity", self.viscosity, self.viscosity in ("morris", "monaghan"), "'morris' or 'monaghan'")
         _check("cg_tol", self.cg_tol, 0 < self.cg_tol < 1, "0 < cg_tol < 1")
         _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")
         _check("density_relax", self.density_relax, 0 <= self.density_relax <= 1, "0 <= density_relax <= 1")

@@ -13,10 +13,11 @@ Fluids 102, 304): the missing support of a surface particle is filled with p = 0
 D_i = max(Σ_j B_ij, A_full), with A_full the diagonal of a full-support particle *measured on the
 lattice*; no surface detector enters the PPE. Solved by Jacobi-preconditioned CG, warm-started.
 
-Walls (physics.md §6), two treatments, never clamped to p ≥ 0:
-* ``extrapolate``: p_w = Σ_f W_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)] / Σ_f W_wf (Adami et al.
-  2012, J. Comput. Phys. 231, 7057, with the pairwise acceleration added); lagged by one step in the PPE.
-* ``ppe``: wall particles are PPE unknowns with their prescribed velocity in u*.
+Walls (physics.md §6), never clamped to p ≥ 0: p_w = Σ_f W_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)]
+/ Σ_f W_wf (Adami et al. 2012, J. Comput. Phys. 231, 7057, eq. 27, with the pairwise acceleration added,
+physics.md §10), lagged by one step in the PPE. (Wall particles as plain PPE unknowns with u* = u_wall
+were tried and let the liquid penetrate the wall: the max-rule diagonal makes the wall's far side a
+p = 0 surface.)
 
 Pressure gradient: the symmetric, momentum-conserving form (paper eq. 2)
     a_i^p = −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇_iW_ij        (ρ = ρ0: incompressible)
@@ -26,7 +27,7 @@ import numpy as np
 import taichi as ti
 
 from . import kernels
-from .particles import LIQUID, WALL
+from .particles import LIQUID
 
 
 def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dict[str, float]:
@@ -52,7 +53,6 @@ class PressureProjection:
         self.vol = params.particle_volume
         self.alpha = params.density_relax
         self.tol, self.max_iter = params.cg_tol, params.cg_max_iter
-        self.walls_in_ppe = params.wall_pressure == "ppe"
         sums = lattice_sums(params.dim, params.dx, params.h, params.mass, params.rho0)
         self.rho_ref, self.a_full = sums["rho_ref"], sums["a_full"]
         cap = particles.capacity
@@ -91,12 +91,7 @@ class PressureProjection:
         x, v, kind = ti.static(self.ps.x, self.ps.v, self.ps.kind)
         nb = self.nb
         for i in range(n):
-            solved = 0
-            if kind[i] == LIQUID:
-                solved = 1
-            elif ti.static(self.walls_in_ppe) and kind[i] == WALL:
-                solved = 1
-            self.solved[i] = solved
+            self.solved[i] = 1 if kind[i] == LIQUID else 0
         for i in range(n):
             diag, div, known = 0.0, 0.0, 0.0
             if self.solved[i]:
@@ -204,7 +199,7 @@ class PressureProjection:
         x, kind = ti.static(self.ps.x, self.ps.kind)
         nb = self.nb
         for i in range(n):
-            if kind[i] != LIQUID and not self.solved[i]:
+            if kind[i] != LIQUID:
                 num, den = 0.0, 0.0
                 for k in range(nb.nn_kernel[i]):
                     j = nb.nbr[i, k]

@@ -20,7 +20,7 @@ from .params import SimParams
 from .particles import KIND_NAMES, LIQUID, Particles
 from .pressure import PressureProjection
 from .timestep import TimeStep
-from .viscosity import MorrisViscosity
+from .viscosity import VISCOSITY_MODELS
 
 
 class SimulationBlewUp(RuntimeError):
@@ -62,7 +62,7 @@ class Simulation:
             profile, d, params.sigma, params.theta_deg, params.rc, params.h, params.dx, kappa=params.kappa)
         self.capillary = capillary.PairwiseForce(self.particles, self.neighbours, profile, params.rc,
                                                  params.mass, self.strengths)
-        self.viscosity = MorrisViscosity(self.particles, self.neighbours, params)
+        self.viscosity = VISCOSITY_MODELS[params.viscosity](self.particles, self.neighbours, params)
         self.pressure = PressureProjection(self.particles, self.neighbours, params)
         self.timestep = TimeStep(self.particles, params)
         self.t = 0.0
@@ -82,12 +82,11 @@ class Simulation:
         self.neighbours.build(self.particles.x, n)        # neighbours at x^n
         self.pressure.density(n)                           # ρ_i for the density-invariance term
         self._gravity(n)                                   # a = g
-        self.viscosity.add(n)                              # + Morris viscosity, eq. 2
+        self.viscosity.add(n)                              # + viscosity (Morris: eq. 2)
         self.capillary.add(n)                              # + pairwise force, eq. 3
         self._predict(n, dt)                               # u* = u^n + Δt a
         self.pressure.solve(dt, n)                         # PPE with free-surface diagonal
-        if not self.pressure.walls_in_ppe:
-            self.pressure.extrapolate_walls(n, self.gravity)
+        self.pressure.extrapolate_walls(n, self.gravity)   # wall p from the liquid (Adami 2012)
         self.pressure.correct(n, dt)                       # u^{n+1} = u* − Δt ∇p/ρ
         self._advect(n, dt)                                # x^{n+1} = x^n + Δt (u^n + u^{n+1})/2
         self.dt = dt

@@ -1,37 +1,62 @@
-"""Laminar viscosity of Morris, Fox & Zhu (1997), J. Comput. Phys. 136, 214, eq. 8 (paper eq. 2):
+"""Laminar viscosity, two SPH forms (choose with ``SimParams.viscosity``).
 
-    a_i += Σ_j m (μ_i + μ_j)/(ρ_i ρ_j) · r_ij·∇_iW_ij / (r_ij² + 0.01 h²) · (u_i − u_j)
+* ``morris`` — Morris, Fox & Zhu (1997), J. Comput. Phys. 136, 214, eq. 8; the paper's eq. 2:
+      a_i += Σ_j m (μ_i + μ_j)/(ρ_i ρ_j) · r_ij·∇_iW_ij / (r_ij² + 0.01 h²) · (u_i − u_j)
+  Antisymmetric (conserves linear momentum) but not central: angular momentum only to O(h²).
+* ``monaghan`` — Monaghan (2005), Rep. Prog. Phys. 68, 1703, eq. 6.24 (Español & Revenga 2003):
+      a_i += Σ_j m (d + 2)(μ_i + μ_j)/(ρ_i ρ_j) · (u_ij·r_ij)/(r_ij² + 0.01 h²) · ∇_iW_ij
+  Central, so it conserves linear *and* angular momentum exactly (free rigid grains).
 
-No slip: wall and body particles carry the wall (rigid) velocity. Pairwise antisymmetric, so the
-force on a body particle from the liquid is the exact reaction of the force on the liquid.
+No slip: wall and body particles carry the wall (rigid) velocity. Both forms are pairwise antisymmetric,
+so the force on a body particle from the liquid is the exact reaction of the force on the liquid.
 """
 
 import taichi as ti
 
 from . import kernels
-from .particles import LIQUID
+from .particles import LIQUID, WALL
 
 
 @ti.data_oriented
-class MorrisViscosity:
+class _PairViscosity:
     def __init__(self, particles, neighbours, params):
         self.ps, self.nb = particles, neighbours
         self.h = params.h
         self.a_d = kernels.alpha(params.dim, params.h)
         self.c = params.mass * 2.0 * params.mu / params.rho0**2
+        self.dim = params.dim
 
     @ti.kernel
     def add(self, n: ti.i32):
         x, v, kind = ti.static(self.ps.x, self.ps.v, self.ps.kind)
         nb = self.nb
         for i in range(n):
-            if kind[i] != 1:  # liquid and body particles (walls need no force)
+            if kind[i] != WALL:  # liquid and body particles (fixed walls need no force)
                 acc = ti.Vector.zero(float, x.n)
                 for k in range(nb.nn_kernel[i]):
                     j = nb.nbr[i, k]
                     if kind[i] == LIQUID or kind[j] == LIQUID:
                         r_ij = nb.disp(x[i], x[j])
-                        r = r_ij.norm()
-                        f = r * kernels.dw_dr(r, self.h, self.a_d) / (r * r + 0.01 * self.h * self.h)
-                        acc += self.c * f * (v[i] - v[j])
+                        acc += self.pair(r_ij, v[i] - v[j])
                 self.ps.a[i] += acc
+
+
+@ti.data_oriented
+class MorrisViscosity(_PairViscosity):
+    @ti.func
+    def pair(self, r_ij, u_ij):
+        r = r_ij.norm()
+        f = r * kernels.dw_dr(r, self.h, self.a_d) / (r * r + 0.01 * self.h * self.h)
+        return self.c * f * u_ij
+
+
+@ti.data_oriented
+class MonaghanViscosity(_PairViscosity):
+    @ti.func
+    def pair(self, r_ij, u_ij):
+        r = r_ij.norm()
+        grad = kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
+        return self.c * (self.dim + 2) * u_ij.dot(r_ij) / (r * r + 0.01 * self.h * self.h) * grad
+
+
+VISCOSITY_MODELS = {"morris": MorrisViscosity, "monaghan": MonaghanViscosity}

@@ -1,0 +1,84 @@
+"""Measured surface tension: the Laplace slope of static drops (physics.md §3, §10–11).
+
+The pairwise force adds a uniform cohesive bulk pressure, so the solved centre pressure of a drop is
+p_c = P0 + c σ_eff / R (c = 1 in 2D, 2 in 3D) with P0 ≈ −P_v ≫ σ/R. Only the *slope* against the
+curvature carries σ: fit p_c over several radii, σ_eff = slope / c. With the strengths computed for
+κ = 1 (mean-field), κ = σ_eff / σ is the calibration factor stored in ``calibration.json`` and read by
+``capillary.calibration_factor``.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import geometry
+from .params import SimParams
+from .particles import LIQUID
+
+TABLE = Path(__file__).with_name("calibration.json")
+
+
+def drop_params(dim: int, radius: float, dx: float, **kw) -> SimParams:
+    """Parameters of a free drop of ``radius`` [m] centred in a box 4R wide, no gravity."""
+    span = 4.0 * radius + 16.0 * dx
+    base = dict(dim=dim, dx=dx, sigma=0.072, mu=0.02, gravity=(0.0,) * dim, domain_lo=(0.0,) * dim,
+                domain_hi=(span,) * dim, periodic=(False,) * dim)
+    base.update(kw)
+    return SimParams(**base)
+
+
+def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
+                         progress: bool = False) -> dict:
+    """Centre pressure of a lattice ball of ``radius`` after relaxing; mean over ``average_tcap``."""
+    from .simulation import Observer, Simulation
+
+    centre = np.asarray(params.domain_hi) / 2.0
+    x = geometry.ball(centre, radius, params.dx)
+    sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
+    tcap = math.sqrt(params.rho0 * radius**3 / params.sigma)
+    samples, umax = [], []
+
+    def sample(s):
+        if s.t >= relax_tcap * tcap:
+            st = s.state()
+            xl = st["x"]
+            r = np.linalg.norm(xl - xl.mean(axis=0), axis=1)
+            samples.append(st["p"][r < 0.5 * radius].mean())
+            umax.append(s.timestep.vmax)
+
+    sim.run((relax_tcap + average_tcap) * tcap, [Observer(0.05 * tcap, sample)], progress=progress)
+    return {"radius": radius, "p_centre": float(np.mean(samples)), "p_std": float(np.std(samples)),
+            "umax": float(np.mean(umax)), "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
+
+
+def laplace_fit(radii, p_centre, dim: int) -> dict:
+    """Least-squares p_c = P0 + c σ_eff / R; returns σ_eff, P0 and the rms residual [Pa]."""
+    c = 1.0 if dim == 2 else 2.0
+    curv = c / np.asarray(radii, float)
+    A = np.stack([np.ones_like(curv), curv], axis=1)
+    coef, *_ = np.linalg.lstsq(A, np.asarray(p_centre, float), rcond=None)
+    res = np.asarray(p_centre) - A @ coef
+    return {"P0": float(coef[0]), "sigma_eff": float(coef[1]), "rms_residual_pa": float(np.sqrt(np.mean(res**2)))}
+
+
+def measure_sigma(dim: int, profile: str, rc_over_dx: float, h_over_dx: float, radii_over_dx, dx: float = 1e-5,
+                  kappa: float = 1.0, progress: bool = False, **kw) -> dict:
+    """Laplace-slope σ_eff for drops of the given radii (in dx), with strengths set for ``kappa``."""
+    runs = []
+    for rr in radii_over_dx:
+        R = rr * dx
+        p = drop_params(dim, R, dx, profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
+        runs.append(static_drop_pressure(p, R, progress=progress))
+    fit = laplace_fit([r["radius"] for r in runs], [r["p_centre"] for r in runs], dim)
+    sigma_in = runs and drop_params(dim, 1.0, dx).sigma
+    return {"dim": dim, "profile": profile, "rc_over_dx": rc_over_dx, "h_over_dx": h_over_dx, "kappa_in": kappa,
+            "sigma_in": sigma_in, "runs": runs, **fit, "sigma_ratio": fit["sigma_eff"] / sigma_in}
+
+
+def load_table(path: Path = TABLE) -> dict[tuple[str, int, float, float], float]:
+    if not path.exists():
+        return {}
+    rows = json.loads(path.read_text())["entries"]
+    return {(r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3)): r["kappa"] for r in rows}

@@ -1,0 +1,23 @@
+"""Taichi initialisation: the one place where arch and precision are chosen (entry points only)."""
+
+import os
+
+ARCHES = ("cpu", "gpu")
+PRECISIONS = ("f32", "f64")
+
+
+def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, quiet: bool = True) -> None:
+    """``ti.init`` with the engine's conventions. ``gpu`` picks CUDA/Vulkan/Metal as Taichi finds them."""
+    if arch not in ARCHES:
+        raise ValueError(f"arch={arch!r} not allowed; allowed: {list(ARCHES)}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision={precision!r} not allowed; allowed: {list(PRECISIONS)}")
+    import taichi as ti
+
+    kw = {}
+    if arch == "cpu":
+        threads = threads or int(os.environ.get("TAICHI_ISPH_THREADS", "0")) or os.cpu_count() or 1
+        kw["cpu_max_num_threads"] = threads
+    ti.init(arch=ti.cpu if arch == "cpu" else ti.gpu,
+            default_fp=ti.f64 if precision == "f64" else ti.f32,
+            random_seed=0, log_level=ti.WARN if quiet else ti.INFO, **kw)

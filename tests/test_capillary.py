@@ -1,0 +1,93 @@
+import math
+
+import numpy as np
+import pytest
+
+from taichi_isph import capillary
+from taichi_isph.params import SimParams
+from taichi_isph.particles import BODY, LIQUID
+
+
+def test_mean_field_reproduces_paper_eq5_constant():
+    # paper eq. 5: σ = 0.0134825 π s_ll h_ratio^5 / Δx (3D, cosine profile)
+    dx, rc = 1e-6, 4e-6
+    sigma = capillary.mean_field_sigma(capillary.CosineProfile, 3, 1.0, rc, dx)
+    assert sigma == pytest.approx(0.0134825 * math.pi * 4**5 / dx, rel=1e-4)
+
+
+def test_mean_field_2d_and_virial_constants():
+    # physics.md §3: 2D cosine 0.047568 s (r_c/dx)^4; virial −6.38 σ/r_c (2D), −7.06 σ/r_c (3D)
+    cos = capillary.CosineProfile
+    assert capillary.mean_field_sigma(cos, 2, 1.0, 4.0, 1.0) == pytest.approx(0.047568 * 4**4, rel=1e-4)
+    for dim, ratio in ((2, -6.376), (3, -7.056)):
+        sig = capillary.mean_field_sigma(cos, dim, 1.0, 4.0, 1.0)
+        assert capillary.virial_pressure(cos, dim, 1.0, 4.0, 1.0) * 4.0 / sig == pytest.approx(ratio, rel=1e-3)
+    sm = capillary.SmoothWellProfile
+    sig = capillary.mean_field_sigma(sm, 2, 1.0, 6.0, 1.0)
+    assert capillary.virial_pressure(sm, 2, 1.0, 6.0, 1.0) * 6.0 / sig == pytest.approx(-3 * math.pi, rel=1e-6)
+
+
+def test_smooth_profile_is_c1_at_cutoff_and_cosine_is_not():
+    eps = 1e-6
+    sm, cos = capillary.SmoothWellProfile, capillary.CosineProfile
+    assert abs(sm.shape(1 - eps)) < 1e-15 and abs((sm.shape(1 - eps) - sm.shape(1 - 2 * eps)) / eps) < 1e-9
+    assert abs((cos.shape(1 - eps) - cos.shape(1 - 2 * eps)) / eps) > 1.0
+
+
+@pytest.mark.parametrize("theta", [30.0, 90.0, 150.0])
+def test_young_relation_eq6(theta):
+    st = capillary.PairStrengths.from_sigma_theta(capillary.SmoothWellProfile, 2, 0.07, theta, 6.0, 2.0, 1.0,
+                                                  kappa=0.5)
+    assert (-st.s_ll + 2 * st.s_sl) / st.s_ll == pytest.approx(math.cos(math.radians(theta)), abs=1e-14)
+
+
+def test_calibrated_strength_uses_measured_factor():
+    k = capillary.calibration_factor("smooth", 2, 6.0, 2.0)
+    assert k is not None and 0.3 < k < 0.8  # measured by tools/calibrate_sigma.py
+    st = capillary.PairStrengths.from_sigma_theta(capillary.SmoothWellProfile, 2, 0.07, 90.0, 6.0, 2.0, 1.0)
+    assert st.calibrated and st.kappa == k
+    assert capillary.mean_field_sigma(capillary.SmoothWellProfile, 2, st.s_ll, 6.0, 1.0) * k == pytest.approx(0.07)
+
+
+@pytest.mark.parametrize("theta", [0.0, 180.0, -5.0, 200.0])
+def test_contact_angle_outside_range_rejected(theta):
+    with pytest.raises(ValueError, match=r"theta.*0 < theta"):
+        SimParams(theta_deg=theta)
+
+
+@pytest.mark.parametrize("profile,viscosity", [("smooth", "monaghan"), ("cosine", "monaghan"), ("smooth", "morris")])
+def test_pairwise_and_viscous_forces_conserve_momentum(ti_cpu, profile, viscosity):
+    """Σ m a and Σ x × m a vanish to round-off for a random cloud of liquid and body particles.
+
+    Body (rigid-grain) particles get the exact reaction of their pairwise and viscous forces on the
+    liquid; fixed walls are an external momentum sink by design and are not part of this balance.
+    Morris's viscosity (the paper's eq. 2) is not central: it conserves linear momentum only.
+    """
+    from taichi_isph.simulation import Simulation
+
+    rng = np.random.default_rng(11)
+    dx = 1e-5
+    n = 600
+    x = rng.uniform(0, 30 * dx, size=(n, 2)) + 5 * dx
+    kind = np.where(rng.uniform(size=n) < 0.2, BODY, LIQUID).astype(np.int32)
+    v = rng.normal(0, 0.1, size=(n, 2))
+    p = SimParams(dim=2, dx=dx, profile=profile, viscosity=viscosity, theta_deg=60.0, gravity=(0.0, 0.0), domain_hi=(40 * dx, 40 * dx),
+                  max_neighbours=600)
+    sim = Simulation(p, x, kind, v=v)
+    sim.neighbours.build(sim.particles.x, n)
+    sim.particles.a.fill(0)
+    sim.viscosity.add(n)
+    sim.capillary.add(n)
+    a = sim.particles.a.to_numpy()[:n]
+    m = p.mass
+    force = m * a.sum(axis=0)
+    torque = m * np.sum(x[:, 0] * a[:, 1] - x[:, 1] * a[:, 0])
+    scale = m * np.abs(a).sum()
+    assert np.abs(force).max() < 1e-12 * scale
+    if viscosity == "morris":
+        sim.particles.a.fill(0)
+        sim.capillary.add(n)
+        a = sim.particles.a.to_numpy()[:n]
+        torque = m * np.sum(x[:, 0] * a[:, 1] - x[:, 1] * a[:, 0])
+        scale = m * np.abs(a).sum()
+    assert abs(torque) < 1e-12 * scale * 40 * dx

@@ -1,0 +1,227 @@
+"""Tests of the read-only measurements (taichi_isph/observers.py) on ideal lattice shapes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from taichi_isph import geometry as g
+from taichi_isph import observers as o
+
+THETAS = (30.0, 60.0, 90.0, 120.0, 150.0)
+
+
+def _lattice_rings(x: np.ndarray, dx: float) -> tuple[np.ndarray, np.ndarray]:
+    """(missing an axis neighbour, missing any neighbour within dx*sqrt(2)) for a lattice set."""
+    tree = cKDTree(x)
+    n_axis = tree.query_ball_point(x, 1.001 * dx, return_length=True) - 1
+    n_diag = tree.query_ball_point(x, 1.001 * math.sqrt(2.0) * dx, return_length=True) - 1
+    dim = x.shape[1]
+    full_diag = 8 if dim == 2 else 18  # 2D: 3x3 block; 3D: face + edge neighbours
+    return n_axis < 2 * dim, n_diag < full_diag
+
+
+def _segment(R0: float, theta: float, dim: int = 2) -> tuple[np.ndarray, float]:
+    """Ideal lattice-filled segment/cap of the area/volume of a half disc/hemisphere of radius R0."""
+    half = math.pi * R0**2 / 2.0 if dim == 2 else 2.0 / 3.0 * math.pi * R0**3
+    R = g.cap_radius_for_area(half, theta, dim)
+    return g.cap(np.zeros(dim), R, theta, 1.0, up_axis=dim - 1), R
+
+
+# ---------------------------------------------------------------------------------------------
+# free surface
+# ---------------------------------------------------------------------------------------------
+def test_free_surface_is_exactly_the_ring_of_a_lattice_disc():
+    x = g.ball((0.0, 0.0), 20.0, 1.0)
+    surf = o.free_surface(x, 1.0)
+    ring, _ = _lattice_rings(x, 1.0)
+    assert ring.sum() > 100
+    np.testing.assert_array_equal(surf, ring)
+    # and nothing inside: every flagged particle is within a spacing of the outermost radius
+    r = np.linalg.norm(x[surf], axis=1)
+    assert r.min() > 20.0 - 1.5
+
+
+@pytest.mark.parametrize("dim, radii", [(2, (4.3, 7.7, 10.0, 13.1, 29.6)), (3, (5.3, 8.0, 10.7))])
+def test_free_surface_bounded_by_lattice_rings(dim, radii):
+    """Flags every particle that misses an axis neighbour, none with all near neighbours."""
+    for radius in radii:
+        x = g.ball(np.zeros(dim), radius, 1.0)
+        surf = o.free_surface(x, 1.0)
+        ring_axis, ring_diag = _lattice_rings(x, 1.0)
+        assert np.all(surf[ring_axis]), radius
+        assert not np.any(surf[~ring_diag]), radius
+
+
+def test_free_surface_with_support_ignores_the_wall_side():
+    liquid = g.lattice_box((0.0, 0.0), (30.0, 10.0), 1.0)
+    wall = g.box_walls((0.0, 0.0), (30.0, 10.0), 1.0, 3, sides=("-x", "+x", "-y"))
+    surf = o.free_surface(liquid, 1.0, support=wall)
+    np.testing.assert_array_equal(surf, liquid[:, 1] == 9.5)  # only the top row
+    alone = o.free_surface(liquid, 1.0)
+    assert np.all(alone[liquid[:, 1] == 0.5])  # without the wall the bottom is a surface too
+
+
+def test_position_divergence_full_support_value():
+    x = g.lattice_box((0.0, 0.0), (20.0, 20.0), 1.0)
+    div = o.position_divergence(x, 1.0)
+    centre = np.all(np.abs(x - 10.0) < 3.0, axis=1)
+    np.testing.assert_allclose(div[centre], 2.0, atol=0.01)
+
+
+# ---------------------------------------------------------------------------------------------
+# circle fit
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("arc_deg", [360.0, 120.0])
+def test_circle_fit_recovers_noisy_circle(arc_deg):
+    rng = np.random.default_rng(7)
+    c, R = np.array([3.0, -2.0]), 5.0
+    phi = rng.uniform(0.0, math.radians(arc_deg), 4000)
+    p = c + R * np.column_stack([np.cos(phi), np.sin(phi)]) + rng.normal(0.0, 0.005 * R, (4000, 2))
+    cf, rf = o.circle_fit(p)
+    assert abs(rf - R) / R < 1e-3
+    assert np.linalg.norm(cf - c) / R < 1e-3
+
+
+def test_circle_fit_sphere_and_exact_points():
+    rng = np.random.default_rng(3)
+    c, R = np.array([1.0, 2.0, -3.0]), 2.5
+    u = rng.normal(size=(3000, 3))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    cf, rf = o.circle_fit(c + R * u + rng.normal(0.0, 0.005 * R, u.shape))
+    assert abs(rf - R) / R < 1e-3 and np.linalg.norm(cf - c) / R < 1e-3
+    cf, rf = o.circle_fit(np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]]) * 1e-3 + 7.0)
+    np.testing.assert_allclose(cf, [7.0, 7.0], atol=1e-12)
+    assert rf == pytest.approx(1e-3, rel=1e-9)
+    with pytest.raises(ValueError, match="line"):
+        o.circle_fit(np.column_stack([np.arange(5.0), 2.0 * np.arange(5.0)]))
+
+
+# ---------------------------------------------------------------------------------------------
+# contact angles on ideal segments (physics.md §10)
+# ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("theta", THETAS)
+def test_circle_and_cap_angles_on_ideal_segments(theta):
+    x, _ = _segment(20.0, theta)
+    assert o.contact_angle_circle(x, 0.0, 1.0) == pytest.approx(theta, abs=4.0)
+    cap = o.contact_angle_cap(x, 0.0, 1.0)
+    assert cap["theta_deg"] == pytest.approx(theta, abs=4.0)
+
+
+def test_regression_bias_table(capsys):
+    """The paper's six-particle regression on ideal segments: record the bias, bound it by 25°.
+
+    physics.md §10 reports 24/43/68/103/110° (R0 = 10 dx) and 27/58/77/110/131° (R0 = 20 dx).
+    """
+    rows = []
+    for R0 in (10.0, 20.0):
+        for theta in THETAS:
+            x, R = _segment(R0, theta)
+            left, right = o.contact_angle_regression(x, 0.0, 1.0)
+            assert left == pytest.approx(right, abs=1e-9)  # mirror-symmetric shape
+            circ = o.contact_angle_circle(x, 0.0, 1.0)
+            cap = o.contact_angle_cap(x, 0.0, 1.0)["theta_deg"]
+            rows.append((R0, theta, R, left, circ, cap))
+            if R0 == 20.0:
+                assert abs(left - theta) < 25.0
+    with capsys.disabled():
+        print("\nideal lattice segments (area of a half disc of radius R0), angles in degrees")
+        print(f"{'R0/dx':>6} {'theta0':>7} {'R/dx':>6} {'regr6':>7} {'circle':>7} {'cap':>7}")
+        for R0, theta, R, reg, circ, cap in rows:
+            print(f"{R0:6.0f} {theta:7.0f} {R:6.2f} {reg:7.1f} {circ:7.1f} {cap:7.1f}")
+
+
+def test_contact_angles_3d_hemisphere():
+    x, _ = _segment(10.0, 90.0, dim=3)
+    left, right = o.contact_angle_regression(x, 0.0, 1.0, up_axis=2)
+    assert left == pytest.approx(right, abs=1e-9)
+    assert abs(left - 90.0) < 25.0
+    assert o.contact_angle_circle(x, 0.0, 1.0, up_axis=2) == pytest.approx(90.0, abs=2.0)
+    cap = o.contact_angle_cap(x, 0.0, 1.0, up_axis=2)
+    assert cap["theta_deg"] == pytest.approx(90.0, abs=2.0)
+    assert cap["height"] == pytest.approx(10.0, abs=1.0)
+
+
+def test_contact_angle_cap_rectangle_and_shifted_substrate():
+    # a half-spacing-corrected rectangle 2a x H: tan(theta/2) = H/a exactly
+    x = g.lattice_box((-10.0, 3.0), (10.0, 13.0), 1.0)
+    cap = o.contact_angle_cap(x, 3.0, 1.0)
+    assert cap["base_half_width"] == pytest.approx(10.0)
+    assert cap["height"] == pytest.approx(10.0)
+    assert cap["theta_deg"] == pytest.approx(90.0)
+    seg, _ = _segment(20.0, 60.0)
+    shifted = seg + np.array([4.0, 7.0])
+    assert o.contact_angle_circle(shifted, 7.0, 1.0) == pytest.approx(
+        o.contact_angle_circle(seg, 0.0, 1.0), abs=1e-6
+    )
+
+
+def test_contact_angle_regression_sides_are_distinguished():
+    # an asymmetric lattice trapezoid: vertical left edge (90°), 45° staircase on the right
+    x = g.lattice_box((0.0, 0.0), (40.0, 12.0), 1.0)
+    x = x[x[:, 0] < 40.0 - x[:, 1]]
+    left, right = o.contact_angle_regression(x, 0.0, 1.0)
+    assert left == pytest.approx(90.0, abs=1e-6)
+    assert right == pytest.approx(45.0, abs=5.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# clusters, shape, heights
+# ---------------------------------------------------------------------------------------------
+def test_clusters_two_discs():
+    a = g.ball((0.0, 0.0), 8.0, 1.0)
+    b = g.ball((25.0, 0.0), 5.0, 1.0)
+    labels = o.clusters(np.vstack([b, a]), link_radius=1.5)
+    assert np.unique(labels).size == 2
+    assert np.all(labels[: len(b)] == 1) and np.all(labels[len(b) :] == 0)  # 0 is the largest
+    touching = g.ball((15.0, 0.0), 8.0, 1.0)
+    assert np.unique(o.clusters(np.vstack([a, touching]), 1.5)).size == 1
+    assert o.clusters(np.empty((0, 2)), 1.5).size == 0
+
+
+def test_deformation_sign_and_value():
+    ell = g.ellipsoid((0.0, 0.0), (22.0, 20.0), 1.0)  # a/b = 1.1
+    d = o.deformation(ell, axis=0)
+    assert d > 0 and d == pytest.approx((1.21 - 1.0) / 2.21, abs=0.01)
+    assert o.deformation(g.ellipsoid((0.0, 0.0), (20.0, 22.0), 1.0), axis=0) < 0
+    assert o.deformation(ell, axis=1) == pytest.approx(-d)
+    assert abs(o.deformation(g.ball((0.0, 0.0), 20.0, 1.0))) < 1e-12
+    ell3 = g.ellipsoid((0.0, 0.0, 0.0), (11.0, 10.0, 10.0), 1.0)
+    assert o.deformation(ell3, axis=0) == pytest.approx(0.095, abs=0.02)
+    assert o.deformation(ell3, axis=1) < 0
+
+
+def test_surface_radius_stats_roundness():
+    mean, std = o.surface_radius_stats(g.ball((1.0, 1.0), 20.0, 1.0), 1.0)
+    assert mean == pytest.approx(19.5, abs=0.5) and std / mean < 0.02
+    square = g.lattice_box((0.0, 0.0), (36.0, 36.0), 1.0)
+    mean_s, std_s = o.surface_radius_stats(square, 1.0)
+    assert std_s / mean_s > 0.05
+
+
+def test_liquid_height_mean_of_rectangle_is_exact():
+    dx = 0.1
+    rect = g.lattice_box((0.0, 0.0), (2.0, 3.0), dx)
+    assert o.liquid_height_mean(rect, 0.5, 1.5, dx, 0.0) == pytest.approx(3.0, rel=1e-12)
+    assert o.liquid_height_mean(rect, 0.5, 1.5, dx, 1.0) == pytest.approx(2.0, rel=1e-12)
+    assert o.liquid_height_mean(rect, 0.5, 1.5, dx, 1.05) == pytest.approx(1.95, rel=1e-12)  # mid-row
+    # a column with a stepped top: mean height = area / width
+    col = rect[rect[:, 1] < 1.0 + (rect[:, 0] > 1.0)]
+    assert o.liquid_height_mean(col, 0.5, 1.5, dx, 0.0) == pytest.approx(1.5, rel=1e-12)
+    box3 = g.lattice_box((0.0, 0.0, 0.0), (1.0, 2.0, 0.5), dx)
+    assert o.liquid_height_mean(box3, 0.0, 1.0, dx, 0.5) == pytest.approx(1.5, rel=1e-12)
+
+
+def test_interface_height_reads_the_top():
+    dx = 0.1
+    rect = g.lattice_box((0.0, 0.0), (2.0, 3.0), dx)
+    assert o.interface_height(rect, (0.5, 1.5), dx=dx) == pytest.approx(3.0)
+    assert o.interface_height(rect, (0.5, 1.5)) == pytest.approx(3.0)  # dx estimated
+    stepped = rect[rect[:, 1] < 1.0 + (rect[:, 0] > 1.0)]
+    assert o.interface_height(stepped, (0.5, 1.5), dx=dx) == pytest.approx(1.5)
+    assert o.interface_height(stepped, (1.0, 2.0), dx=dx) == pytest.approx(2.0)
+    with pytest.raises(ValueError, match="x_range"):
+        o.interface_height(rect, (1.0, 1.0), dx=dx)

@@ -1,0 +1,54 @@
+"""Measure σ_eff/σ_mf (κ) from the Laplace slope of static drops and store it in calibration.json.
+
+    python tools/calibrate_sigma.py [--only smooth-2d ...]
+
+Each entry records the radii, the centre pressures, the fit and this command, so that it can be
+reproduced. The engine then sets s_ll = σ / (κ σ_mf per unit s) (capillary.PairStrengths).
+"""
+
+import argparse
+import datetime
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from taichi_isph import runtime  # noqa: E402
+
+# (name, dim, profile, rc/dx, h/dx, calibration radii in dx)
+SETS = [
+    ("smooth-2d", 2, "smooth", 6.0, 2.0, (15, 20, 25)),
+    ("cosine-2d", 2, "cosine", 4.0, 1.5, (15, 20, 25)),
+    ("smooth-3d", 3, "smooth", 6.0, 2.0, (7, 9, 11)),
+    ("cosine-3d", 3, "cosine", 4.0, 1.5, (7, 9, 11)),
+]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", default=None, help=f"subset of {[s[0] for s in SETS]}")
+    ap.add_argument("--arch", default="cpu")
+    args = ap.parse_args(argv)
+    runtime.init(args.arch, "f64")
+    from taichi_isph.calibration import TABLE, measure_sigma
+    from taichi_isph.io import atomic_write_json
+
+    table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
+    for name, dim, profile, rc, h, radii in SETS:
+        if args.only and name not in args.only:
+            continue
+        res = measure_sigma(dim, profile, rc, h, radii)
+        entry = {"name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
+                 "kappa": res["sigma_ratio"], "P0_pa": res["P0"], "rms_residual_pa": res["rms_residual_pa"],
+                 "radii_over_dx": list(radii), "p_centre_pa": [r["p_centre"] for r in res["runs"]],
+                 "command": f"python tools/calibrate_sigma.py --only {name}",
+                 "date": datetime.date.today().isoformat()}
+        print(json.dumps(entry), flush=True)
+        table["entries"] = [e for e in table["entries"] if e["name"] != name] + [entry]
+        atomic_write_json(TABLE, table)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
