@@ -1,0 +1,39 @@
+"""Checkpoint and restart: a run stopped and resumed equals the uninterrupted run (CPU, 1e-10)."""
+
+import numpy as np
+
+from taichi_isph import scenarios
+from taichi_isph.simulation import Observer, Simulation
+
+
+def _drop():
+    return scenarios.free_drop(2, radius_dx=8, shape="ellipse", eps=0.1, mu=1e-3)
+
+
+def test_restart_reproduces_uninterrupted_run(ti_cpu, tmp_path):
+    ref = _drop()
+    for _ in range(40):
+        ref.step()
+    a = _drop()
+    for _ in range(20):
+        a.step()
+    a.save_checkpoint(tmp_path / "c.npz")
+    b = Simulation.from_checkpoint(tmp_path / "c.npz")
+    for _ in range(20):
+        b.step()
+    sr, sb = ref.state(), b.state()
+    assert b.steps == ref.steps and abs(b.t - ref.t) <= 1e-12 * ref.t
+    for key in ("x", "v", "p"):
+        scale = np.abs(sr[key]).max()
+        assert np.abs(sb[key] - sr[key]).max() <= 1e-10 * scale, key
+
+
+def test_run_writes_pvd_series_and_checkpoint(ti_cpu, tmp_path):
+    sim = _drop()
+    seen = []
+    dt0 = 20 * 3.7e-7
+    sim.run(5 * dt0, [Observer(dt0, lambda s: seen.append(s.t))], output_dir=tmp_path, frame_every=2 * dt0,
+            checkpoint_every=2 * dt0, progress=False)
+    assert (tmp_path / "particles.pvd").exists() and len(list(tmp_path.glob("particles_*.vtu"))) >= 3
+    assert (tmp_path / "checkpoint.npz").exists()
+    assert len(seen) >= 5 and seen[0] == 0.0
