@@ -103,13 +103,33 @@ def virial_pressure(profile, dim: int, s: float, rc: float, dx: float) -> float:
 
 # Measured σ_eff/σ_mf per (profile, dim, r_c/dx, h/dx): Laplace slope of the static-drop centre pressure
 # against curvature (tools/calibrate_sigma.py). Keys absent here fall back to 1.0 with a warning flag.
-def _load_calibration() -> dict[tuple[str, int, float, float], float]:
-    from .calibration import load_table
+def _load_calibration():
+    from .calibration import load_table, load_wetting
 
-    return load_table()
+    return load_table(), load_wetting()
 
 
-CALIBRATION: dict[tuple[str, int, float, float], float] = _load_calibration()
+CALIBRATION, WETTING = _load_calibration()
+
+
+def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: float, theta_deg: float,
+                  mode: str = "calibrated") -> tuple[float, bool]:
+    """β = s_sl/s_ll for a contact angle θ: from the measured θ(β) map (monotone interpolation in cos θ,
+    tools/calibrate_wetting.py) or, without one or with mode="young", from Young's eq. 6."""
+    pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
+    if mode == "young" or not pts:
+        return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False
+    beta = np.array([p[0] for p in pts])
+    cos_m = np.cos(np.radians([p[1] for p in pts]))
+    order = np.argsort(cos_m)
+    cos_m, beta = cos_m[order], beta[order]
+    c = math.cos(math.radians(theta_deg))
+    if not (cos_m[0] <= c <= cos_m[-1]) or np.any(np.diff(beta) <= 0):
+        lo, hi = np.degrees(np.arccos(cos_m[-1])), np.degrees(np.arccos(cos_m[0]))
+        raise ValueError(f"contact angle theta={theta_deg} deg outside the measured wetting map of profile "
+                         f"{profile_name!r} in {dim}D; allowed: {lo:.1f} <= theta <= {hi:.1f} deg "
+                         f"(or wetting='young')")
+    return float(np.interp(c, cos_m, beta)), True
 
 
 def calibration_factor(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: float) -> float | None:
@@ -124,11 +144,12 @@ class PairStrengths:
     s_sl: float
     kappa: float  # σ_eff/σ_mf used (1.0 if uncalibrated)
     calibrated: bool
+    wetting_calibrated: bool = False
 
     @classmethod
     def from_sigma_theta(
         cls, profile, dim: int, sigma: float, theta_deg: float, rc: float, h: float, dx: float,
-        kappa: float | None = None,
+        kappa: float | None = None, wetting: str = "calibrated", adhesion_ratio: float | None = None,
     ) -> "PairStrengths":
         if sigma < 0:
             raise ValueError(f"surface tension sigma={sigma} not allowed; allowed: sigma >= 0 N/m")
@@ -141,8 +162,11 @@ class PairStrengths:
                 kappa, calibrated = 1.0, False
         sigma_per_s = mean_field_sigma(profile, dim, 1.0, rc, dx) * kappa
         s_ll = sigma / sigma_per_s
-        s_sl = s_ll * (1.0 + math.cos(math.radians(theta_deg))) / 2.0  # eq. 6
-        return cls(s_ll=s_ll, s_sl=s_sl, kappa=kappa, calibrated=calibrated)
+        if adhesion_ratio is not None:
+            beta, wet_cal = adhesion_ratio, False
+        else:  # eq. 6, or its measured counterpart
+            beta, wet_cal = wetting_ratio(profile.name, dim, rc / dx, h / dx, theta_deg, wetting)
+        return cls(s_ll=s_ll, s_sl=s_ll * beta, kappa=kappa, calibrated=calibrated, wetting_calibrated=wet_cal)
 
 
 @ti.data_oriented

@@ -19,7 +19,7 @@ import taichi as ti
 @ti.data_oriented
 class NeighbourList:
     def __init__(self, dim: int, capacity: int, lo, hi, periodic, radius: float, kernel_radius: float,
-                 max_neighbours: int, deterministic: bool):
+                 max_neighbours: int, deterministic: bool, kernel_capacity: int | None = None):
         self.dim = dim
         self.radius = float(radius)
         self.kernel_radius = float(kernel_radius)
@@ -46,6 +46,8 @@ class NeighbourList:
         total = int(np.prod(ncell))
         self.total_cells = total
         self.max_neighbours = int(max_neighbours)
+        # kernel-support neighbours (stored first): their own capacity bounds the PPE coefficient table
+        self.kernel_capacity = min(int(kernel_capacity or max_neighbours), self.max_neighbours)
 
         self.cell_count = ti.field(ti.i32, total)
         self.cell_start = ti.field(ti.i32, total + 1)
@@ -149,7 +151,9 @@ class NeighbourList:
         rr2 = self.radius * self.radius
         for i in range(n):
             count = self._append_band(x, i, 0.0, rk2, 0)
-            self.nn_kernel[i] = ti.min(count, self.max_neighbours)
+            self.nn_kernel[i] = ti.min(count, self.kernel_capacity)
+            if count > self.kernel_capacity:
+                self.overflow[None] = 1
             if ti.static(self.radius > self.kernel_radius):
                 count = self._append_band(x, i, rk2, rr2, count)
             self.nn[i] = ti.min(count, self.max_neighbours)

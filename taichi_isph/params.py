@@ -26,6 +26,8 @@ class SimParams:
     profile: str = "smooth"                   # pairwise profile: "smooth" or "cosine" (capillary.py)
     h_over_dx: float | None = None            # smoothing length h/dx (None: the profile's recommendation)
     rc_over_dx: float | None = None           # pairwise cutoff r_c/dx (None: the profile's recommendation)
+    wetting: str = "calibrated"               # s_sl from the measured θ(β) map ("calibrated") or eq. 6 ("young")
+    adhesion_ratio: float | None = None       # β = s_sl/s_ll set directly (overrides theta_deg; calibration)
     viscosity: str = "morris"                 # "morris" (paper eq. 2) or "monaghan" (central: conserves L)
     kappa: float | None = None                # σ_eff/σ_mf; None: the measured table in capillary.py
     domain_lo: tuple[float, ...] = (0.0, 0.0)  # cell-grid box [m]; periodic axes wrap on it
@@ -62,6 +64,9 @@ class SimParams:
             _check("rc_over_dx", self.rc_over_dx, 1.5 <= self.rc_over_dx <= 12.0, "1.5 <= rc_over_dx <= 12")
         if self.kappa is not None:
             _check("kappa", self.kappa, 0.0 < self.kappa <= 2.0, "0 < kappa <= 2")
+        _check("wetting", self.wetting, self.wetting in ("calibrated", "young"), "'calibrated' or 'young'")
+        if self.adhesion_ratio is not None:
+            _check("adhesion_ratio", self.adhesion_ratio, 0.0 <= self.adhesion_ratio <= 1.5, "0 <= adhesion_ratio <= 1.5")
         _check("viscosity", self.viscosity, self.viscosity in ("morris", "monaghan"), "'morris' or 'monaghan'")
         _check("cg_tol", self.cg_tol, 0 < self.cg_tol < 1, "0 < cg_tol < 1")
         _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")

@@ -63,7 +63,10 @@ class PressureProjection:
         self.z = ti.field(float, cap)
         self.d = ti.field(float, cap)
         self.q = ti.field(float, cap)
-        self.dot = ti.field(float, ())
+        # B_ij of the kernel neighbours (the first nn_kernel entries of the neighbour list), built once
+        # per step and reused by every CG iteration
+        self.kernel_capacity = neighbours.kernel_capacity
+        self.B = ti.field(float, (cap, self.kernel_capacity))
         self.iterations = 0
         self.residual = 0.0
 
@@ -101,6 +104,7 @@ class PressureProjection:
                     r = r_ij.norm()
                     grad = kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
                     bij = self.coef(r_ij)
+                    self.B[i, k] = bij
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
                     if not self.solved[j]:
@@ -116,14 +120,13 @@ class PressureProjection:
 
     @ti.func
     def _apply(self, src: ti.template(), i):
-        """(A src)_i for a solved particle i."""
-        x = ti.static(self.ps.x)
+        """(A src)_i for a solved particle i, from the stored B_ij."""
         nb = self.nb
         s = self.diag[i] * src[i]
         for k in range(nb.nn_kernel[i]):
             j = nb.nbr[i, k]
             if self.solved[j]:
-                s -= self.coef(nb.disp(x[i], x[j])) * src[j]
+                s -= self.B[i, k] * src[j]
         return s
 
     @ti.kernel
@@ -144,7 +147,11 @@ class PressureProjection:
         return ti.Vector([rz, bb])
 
     @ti.kernel
-    def _cg_matvec(self, n: ti.i32) -> float:
+    def _cg_matvec(self, n: ti.i32, beta: float) -> float:
+        """d ← z + β d, then q = A d; returns d·q."""
+        for i in range(n):
+            if self.solved[i]:
+                self.d[i] = self.z[i] + beta * self.d[i]
         dq = 0.0
         for i in range(n):
             if self.solved[i]:
@@ -164,21 +171,15 @@ class PressureProjection:
                 rr += self.r[i] * self.r[i]
         return ti.Vector([rz, rr])
 
-    @ti.kernel
-    def _cg_direction(self, n: ti.i32, beta: float):
-        for i in range(n):
-            if self.solved[i]:
-                self.d[i] = self.z[i] + beta * self.d[i]
-
     def solve(self, dt: float, n: int) -> None:
         """Assemble and solve the PPE; p warm-starts from the previous step."""
         self._assemble(n, dt)
         rz, bb = self._cg_init(n)
         bnorm = max(np.sqrt(bb), 1e-300)
         it, rnorm = 0, np.sqrt(max(rz, 0.0))
-        rr = None
+        rr, beta = None, 0.0
         while it < self.max_iter:
-            dq = self._cg_matvec(n)
+            dq = self._cg_matvec(n, beta)
             if dq <= 0.0:
                 break
             alpha = rz / dq
@@ -187,8 +188,7 @@ class PressureProjection:
             rnorm = np.sqrt(rr)
             if rnorm <= self.tol * bnorm:
                 break
-            self._cg_direction(n, rz_new / rz)
-            rz = rz_new
+            beta, rz = rz_new / rz, rz_new
         self.iterations = it
         self.residual = float(rnorm / bnorm) if rr is not None else 0.0
 

@@ -54,12 +54,14 @@ class Simulation:
         self.neighbours = NeighbourList(
             d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
             kernel_radius=2.0 * params.h, max_neighbours=k_cap,
+            kernel_capacity=NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx),
             deterministic=ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64))
         self.gravity = ti.Vector.field(d, float, ())
         self.gravity[None] = params.gravity
         profile = capillary.get_profile(params.profile)
         self.strengths = capillary.PairStrengths.from_sigma_theta(
-            profile, d, params.sigma, params.theta_deg, params.rc, params.h, params.dx, kappa=params.kappa)
+            profile, d, params.sigma, params.theta_deg, params.rc, params.h, params.dx, kappa=params.kappa,
+            wetting=params.wetting, adhesion_ratio=params.adhesion_ratio)
         self.capillary = capillary.PairwiseForce(self.particles, self.neighbours, profile, params.rc,
                                                  params.mass, self.strengths)
         self.viscosity = VISCOSITY_MODELS[params.viscosity](self.particles, self.neighbours, params)

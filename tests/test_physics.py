@@ -1,0 +1,91 @@
+"""Engine physics against analytical references (physics.md §8, §10–11). CPU, f64."""
+
+import math
+
+import numpy as np
+import pytest
+
+from taichi_isph import observers, scenarios
+from taichi_isph.particles import LIQUID
+from taichi_isph.simulation import Observer
+
+pytestmark = pytest.mark.slow
+RHO, SIGMA = 1000.0, 0.072
+
+
+def test_hydrostatic_column(ti_cpu):
+    """2D column of 40 layers in a walled tank: bottom pressure = ρ g H within 2 %, surface steady."""
+    dx, g, depth = 1e-4, 9.81, 40
+    sim = scenarios.tank(width_dx=20, depth_dx=depth, dx=dx, gravity=g, sigma=0.0)
+    liquid = sim.state()["kind"] == LIQUID
+    top0 = sim.state()["x"][liquid, 1].max()
+    sim.run(10 * math.sqrt(depth * dx / g), progress=False)
+    s = sim.state()
+    x, p = s["x"][liquid], s["p"][liquid]
+    bottom = x[:, 1] < dx
+    expected = RHO * g * (depth * dx - dx / 2)  # free surface (p = 0) half a spacing above the top row
+    print(f"p_bottom = {p[bottom].mean():.3f} Pa, ρgH = {expected:.3f} Pa, drift = {(x[:, 1].max() - top0) / dx:.3f} dx")
+    assert p[bottom].mean() == pytest.approx(expected, rel=0.02)
+    assert abs(x[:, 1].max() - top0) < 0.5 * dx
+    assert np.abs(s["v"][liquid]).max() < 0.01 * math.sqrt(g * depth * dx)
+
+
+def test_free_fall_accelerates_at_g(ti_cpu):
+    """A free blob with surface tension: the centre of mass falls at g (all internal forces cancel)."""
+    g = 9.81
+    sim = scenarios.free_drop(2, radius_dx=8, shape="ellipse", eps=0.1, gravity=(0.0, -g))
+    ts, ys = [], []
+    sim.run(300 * 3.7e-7, [Observer(10 * 3.7e-7, lambda s: (ts.append(s.t), ys.append(s.liquid_positions()[:, 1].mean())))],
+            progress=False)
+    coef = np.polyfit(np.array(ts), np.array(ys), 2)
+    print(f"fitted acceleration {2 * coef[0]:.6f} m/s², g = {g}")
+    assert -2 * coef[0] == pytest.approx(g, rel=0.01)
+
+
+def _interior_density(sim, margin):
+    s = sim.state()
+    x = s["x"]
+    r = np.linalg.norm(x - x.mean(axis=0), axis=1)
+    return s["rho"][r < r.max() - margin].mean()
+
+
+def test_static_drop_conserves_volume(ti_cpu):
+    """Mean interior density of a static drop drifts by ≤ 0.2 % over 10 capillary times."""
+    R = 12
+    sim = scenarios.free_drop(2, radius_dx=R, mu=1e-3)
+    tc = scenarios.capillary_time(RHO, SIGMA, R * sim.params.dx)
+    margin = 2 * sim.params.h + sim.params.dx
+    rho = []
+    sim.run(10 * tc, [Observer(0.5 * tc, lambda s: rho.append(_interior_density(s, margin)) if s.steps else None)],
+            progress=False)
+    drift = (max(rho) - min(rho)) / rho[0]
+    print(f"interior density {rho[0]:.3f} → {rho[-1]:.3f} kg/m³, max drift {100 * drift:.3f} %")
+    assert drift <= 0.002
+
+
+def test_square_drop_relaxes_to_circle(ti_cpu):
+    """A 2D square drop of side 40 dx becomes round: std/mean of the surface radius ≤ 1 %."""
+    sim = scenarios.free_drop(2, radius_dx=20, shape="square", mu=0.02)
+    tc = scenarios.capillary_time(RHO, SIGMA, 20 * sim.params.dx)
+    sim.run(3 * tc, progress=False)
+    mean, std = observers.surface_radius_stats(sim.liquid_positions(), sim.params.dx)
+    print(f"surface radius {mean / sim.params.dx:.2f} dx, std/mean = {std / mean:.4f}")
+    assert std / mean <= 0.01
+
+
+def test_elliptic_drop_oscillates_through_round(ti_cpu):
+    """ε = 0.1 ellipse, R = 20 dx, water: the deformation changes sign at least twice (a liquid, not a solid)."""
+    R = 20
+    sim = scenarios.free_drop(2, radius_dx=R, shape="ellipse", eps=0.1, mu=1e-3)
+    dx = sim.params.dx
+    tc = scenarios.capillary_time(RHO, SIGMA, R * dx)
+    ts, ds = [], []
+    sim.run(5 * tc, [Observer(0.02 * tc, lambda s: (ts.append(s.t), ds.append(observers.deformation(s.liquid_positions()))))],
+            progress=False)
+    ds = np.array(ds)
+    crossings = np.flatnonzero(np.sign(ds[1:]) != np.sign(ds[:-1]))
+    t_cross = np.array(ts)[crossings]
+    period = 2 * np.mean(np.diff(t_cross)) if len(t_cross) >= 2 else float("nan")
+    rayleigh = scenarios.rayleigh_period(2, RHO, SIGMA, R * dx)
+    print(f"sign changes {len(crossings)}, period {period / rayleigh:.3f} × Rayleigh, min deformation {ds.min():+.4f}")
+    assert len(crossings) >= 2
