@@ -264,8 +264,8 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
     ti.sync()
     wall = time.perf_counter() - start
 
-    nn = sim.neighbours.nn.to_numpy()[:n]
     nnk = sim.neighbours.nn_kernel.to_numpy()[:n]
+    nn = nnk + sim.neighbours.nn_far.to_numpy()[:n]
     total_bytes, per_field = field_memory(sim)
     capacity = sim.particles.capacity
     bpp = total_bytes / capacity

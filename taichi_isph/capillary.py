@@ -189,6 +189,24 @@ class PairwiseForce:
         self.s_ll[None] = strengths.s_ll
         self.s_sl[None] = strengths.s_sl
 
+    @ti.func
+    def _pair(self, i, j, s_ll, s_sl):
+        """F_ij of eq. 3: s_ll between liquid particles, s_sl between liquid and solid, 0 solid–solid."""
+        x, kind = ti.static(self.ps.x, self.ps.kind)
+        ki, kj = kind[i], kind[j]
+        s = 0.0
+        if ki == 0 and kj == 0:
+            s = s_ll
+        elif ki == 0 or kj == 0:
+            s = s_sl
+        f = ti.Vector.zero(float, x.n)
+        if s != 0.0:
+            r_ij = self.nb.disp(x[i], x[j])
+            r = r_ij.norm()
+            if r < self.rc:
+                f = s * self.profile.shape_ti(r / self.rc) / r * r_ij
+        return f
+
     @ti.kernel
     def add(self, n: ti.i32):
         """a_i += Σ_j s_ij f(r/r_c) r̂_ij / m;  a_pf_i = the same term alone."""
@@ -197,19 +215,9 @@ class PairwiseForce:
         s_ll, s_sl = self.s_ll[None], self.s_sl[None]
         for i in range(n):
             f = ti.Vector.zero(float, x.n)
-            ki = kind[i]
-            for k in range(nb.nn[i]):
-                j = nb.nbr[i, k]
-                kj = kind[j]
-                s = 0.0
-                if ki == 0 and kj == 0:
-                    s = s_ll
-                elif ki == 0 or kj == 0:
-                    s = s_sl
-                if s != 0.0:
-                    r_ij = nb.disp(x[i], x[j])
-                    r = r_ij.norm()
-                    if r < self.rc:
-                        f += s * self.profile.shape_ti(r / self.rc) / r * r_ij
+            for k in range(nb.nn_kernel[i]):
+                f += self._pair(i, nb.nbr[i, k], s_ll, s_sl)
+            for k in range(nb.max_neighbours - nb.nn_far[i], nb.max_neighbours):
+                f += self._pair(i, nb.nbr[i, k], s_ll, s_sl)
             self.ps.a_pf[i] = f * self.inv_m
             self.ps.a[i] += f * self.inv_m

@@ -4,8 +4,8 @@ The cell edge is ≥ the interaction radius, so every neighbour lies in the 3^d 
 Positions outside the grid box on a non-periodic axis are clamped into the edge cells: clamping is
 1-Lipschitz on the cell index, so the search stays exact. Each step a per-particle neighbour list
 (fixed capacity, overflow checked) is built once and reused by every pair loop, including every CG
-iteration. The neighbours inside the kernel support 2h are stored first (``nn_kernel``), the
-pairwise-force-only ones after them (up to ``nn``).
+iteration. The neighbours inside the kernel support 2h fill a row from the front (``nn_kernel``), the
+pairwise-force-only ones from the back (``nn_far``).
 On the CPU the scatter is serialised so that the lists, and therefore every sum, are deterministic
 (bit-identical restarts).
 """
@@ -55,8 +55,8 @@ class NeighbourList:
         self.particle_cell = ti.field(ti.i32, capacity)
         self.sorted = ti.field(ti.i32, capacity)
         self.nbr = ti.field(ti.i32, (capacity, self.max_neighbours))
-        self.nn = ti.field(ti.i32, capacity)
-        self.nn_kernel = ti.field(ti.i32, capacity)
+        self.nn_kernel = ti.field(ti.i32, capacity)  # entries [0, nn_kernel): r < 2h
+        self.nn_far = ti.field(ti.i32, capacity)     # entries [K − nn_far, K): 2h ≤ r < radius
         self.overflow = ti.field(ti.i32, ())
         self.max_count = ti.field(ti.i32, ())
 
@@ -122,43 +122,42 @@ class NeighbourList:
             slot = ti.atomic_add(self.cell_fill[c], 1)
             self.sorted[slot] = i
 
-    @ti.func
-    def _append_band(self, x: ti.template(), i, r_lo2, r_hi2, count):
-        ci = self.cell_of(x[i])
-        for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
-            cj = ci + off
-            inside = True
-            for a in ti.static(range(self.dim)):
-                if ti.static(self.periodic[a]):
-                    cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
-                elif cj[a] < 0 or cj[a] >= self.ncell[a]:
-                    inside = False
-            if inside:
-                c = self.linear(cj)
-                for s in range(self.cell_start[c], self.cell_start[c + 1]):
-                    j = self.sorted[s]
-                    if j != i:
-                        r2 = self.disp(x[i], x[j]).norm_sqr()
-                        if r2 >= r_lo2 and r2 < r_hi2:
-                            if count < self.max_neighbours:
-                                self.nbr[i, count] = j
-                            count += 1
-        return count
-
     @ti.kernel
     def _lists(self, x: ti.template(), n: ti.i32):
+        """One pass over the 3^d cells: kernel neighbours fill a row from the front, the
+        pairwise-only ones (2h ≤ r < r_c) from the back."""
         rk2 = self.kernel_radius * self.kernel_radius
         rr2 = self.radius * self.radius
+        K = self.max_neighbours
         for i in range(n):
-            count = self._append_band(x, i, 0.0, rk2, 0)
-            self.nn_kernel[i] = ti.min(count, self.kernel_capacity)
-            if count > self.kernel_capacity:
-                self.overflow[None] = 1
-            if ti.static(self.radius > self.kernel_radius):
-                count = self._append_band(x, i, rk2, rr2, count)
-            self.nn[i] = ti.min(count, self.max_neighbours)
-            ti.atomic_max(self.max_count[None], count)
-            if count > self.max_neighbours:
+            ci = self.cell_of(x[i])
+            nk, nf = 0, 0
+            for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
+                cj = ci + off
+                inside = True
+                for a in ti.static(range(self.dim)):
+                    if ti.static(self.periodic[a]):
+                        cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
+                    elif cj[a] < 0 or cj[a] >= self.ncell[a]:
+                        inside = False
+                if inside:
+                    c = self.linear(cj)
+                    for s in range(self.cell_start[c], self.cell_start[c + 1]):
+                        j = self.sorted[s]
+                        if j != i:
+                            r2 = self.disp(x[i], x[j]).norm_sqr()
+                            if r2 < rk2:
+                                if nk < self.kernel_capacity and nk + nf < K:
+                                    self.nbr[i, nk] = j
+                                nk += 1
+                            elif r2 < rr2:
+                                if nk + nf < K:
+                                    self.nbr[i, K - 1 - nf] = j
+                                nf += 1
+            self.nn_kernel[i] = ti.min(nk, self.kernel_capacity)
+            self.nn_far[i] = nf
+            ti.atomic_max(self.max_count[None], nk + nf)
+            if nk > self.kernel_capacity or nk + nf > K:
                 self.overflow[None] = 1
 
     def build(self, x, n: int) -> None:
@@ -183,6 +182,7 @@ class NeighbourList:
         return int(1.6 * vol) + 16
 
     def to_numpy(self, n: int) -> list[np.ndarray]:
-        """Neighbour index lists (for tests and observers)."""
-        nbr, nn = self.nbr.to_numpy()[:n], self.nn.to_numpy()[:n]
-        return [nbr[i, : nn[i]] for i in range(n)]
+        """Neighbour index lists, kernel neighbours first (for tests and observers)."""
+        nbr, nk, nf = self.nbr.to_numpy()[:n], self.nn_kernel.to_numpy()[:n], self.nn_far.to_numpy()[:n]
+        K = self.max_neighbours
+        return [np.concatenate([nbr[i, : nk[i]], nbr[i, K - nf[i]:][::-1]]) for i in range(n)]
