@@ -13,11 +13,13 @@ Fluids 102, 304): the missing support of a surface particle is filled with p = 0
 D_i = max(Σ_j B_ij, A_full), with A_full the diagonal of a full-support particle *measured on the
 lattice*; no surface detector enters the PPE. Solved by Jacobi-preconditioned CG, warm-started.
 
-Walls (physics.md §6), never clamped to p ≥ 0: p_w = Σ_f W_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)]
-/ Σ_f W_wf (Adami et al. 2012, J. Comput. Phys. 231, 7057, eq. 27, with the pairwise acceleration added,
-physics.md §10), lagged by one step in the PPE. (Wall particles as plain PPE unknowns with u* = u_wall
-were tried and let the liquid penetrate the wall: the max-rule diagonal makes the wall's far side a
-p = 0 surface.)
+Walls (physics.md §6), never clamped to p ≥ 0: the hydrostatic extrapolation of Adami et al. (2012,
+J. Comput. Phys. 231, 7057, eq. 27) with the pairwise acceleration added (physics.md §10),
+p_w = Σ_f B_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)] / Σ_f B_wf, weighted by the PPE coefficients
+B_wf instead of W_wf, so that it can be solved *with* the liquid rows: the matrix stays symmetric
+positive definite and the wall pressure is not lagged by a step (a lagged Shepard extrapolation let a
+hydrostatic column sink). Wall particles as plain PPE unknowns with u* = u_wall were tried and let the
+liquid penetrate the wall: the max-rule diagonal makes the wall's far side a p = 0 surface.
 
 Pressure gradient: the symmetric, momentum-conserving form (paper eq. 2)
     a_i^p = −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇_iW_ij        (ρ = ρ0: incompressible)
@@ -90,14 +92,25 @@ class PressureProjection:
             self.ps.rho[i] = s
 
     @ti.kernel
-    def _assemble(self, n: ti.i32, dt: float):
+    def _assemble(self, n: ti.i32, dt: float, g: ti.template()):
+        """Liquid rows: the PPE. Solid rows (solid particles with liquid in their support): the B-weighted
+        hydrostatic extrapolation Σ_f B_wf (p_w − p_f) = Σ_f B_wf ρ (g + a_f^pf − a_w)·(x_w − x_f),
+        solved together with the liquid so that the matrix stays symmetric and nothing is lagged."""
         x, v, kind = ti.static(self.ps.x, self.ps.v, self.ps.kind)
         nb = self.nb
         for i in range(n):
-            self.solved[i] = 1 if kind[i] == LIQUID else 0
+            solved = 1 if kind[i] == LIQUID else 0
+            if kind[i] != LIQUID:
+                for k in range(nb.nn_kernel[i]):
+                    if kind[nb.nbr[i, k]] == LIQUID:
+                        solved = 1
+            self.solved[i] = solved
+            if not solved:
+                self.ps.p[i] = 0.0
         for i in range(n):
-            diag, div, known = 0.0, 0.0, 0.0
-            if self.solved[i]:
+            diag, rhs = 0.0, 0.0
+            if kind[i] == LIQUID:
+                div = 0.0
                 for k in range(nb.nn_kernel[i]):
                     j = nb.nbr[i, k]
                     r_ij = nb.disp(x[i], x[j])
@@ -107,20 +120,26 @@ class PressureProjection:
                     self.B[i, k] = bij
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
-                    if not self.solved[j]:
-                        known += bij * self.ps.p[j]
-                rhs = -div / dt + known
-                if kind[i] == LIQUID:
-                    rhs += self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
-                self.b[i] = rhs
-                self.diag[i] = ti.max(diag, self.a_full)
+                rhs = -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
+                diag = ti.max(diag, self.a_full)
+            elif self.solved[i]:
+                for k in range(nb.nn_kernel[i]):
+                    j = nb.nbr[i, k]
+                    bij = 0.0
+                    if kind[j] == LIQUID:
+                        r_wj = nb.disp(x[i], x[j])
+                        bij = self.coef(r_wj)
+                        rhs += bij * self.rho0 * (g[None] + self.ps.a_pf[j]).dot(r_wj)
+                    self.B[i, k] = bij
+                    diag += bij
             else:
-                self.b[i] = 0.0
-                self.diag[i] = 1.0
+                diag = 1.0
+            self.b[i] = rhs
+            self.diag[i] = diag
 
     @ti.func
     def _apply(self, src: ti.template(), i):
-        """(A src)_i for a solved particle i, from the stored B_ij."""
+        """(A src)_i for a solved particle i, from the stored B_ij (B = 0 between solid particles)."""
         nb = self.nb
         s = self.diag[i] * src[i]
         for k in range(nb.nn_kernel[i]):
@@ -171,9 +190,9 @@ class PressureProjection:
                 rr += self.r[i] * self.r[i]
         return ti.Vector([rz, rr])
 
-    def solve(self, dt: float, n: int) -> None:
-        """Assemble and solve the PPE; p warm-starts from the previous step."""
-        self._assemble(n, dt)
+    def solve(self, dt: float, n: int, gravity) -> None:
+        """Assemble and solve the PPE with the wall pressures; p warm-starts from the previous step."""
+        self._assemble(n, dt, gravity)
         rz, bb = self._cg_init(n)
         bnorm = max(np.sqrt(bb), 1e-300)
         it, rnorm = 0, np.sqrt(max(rz, 0.0))
@@ -193,24 +212,6 @@ class PressureProjection:
         self.residual = float(rnorm / bnorm) if rr is not None else 0.0
 
     # -- walls and gradient -----------------------------------------------------------------------
-    @ti.kernel
-    def extrapolate_walls(self, n: ti.i32, g: ti.template()):
-        """Adami et al. (2012) eq. 27 with the pairwise acceleration (physics.md §6, §10)."""
-        x, kind = ti.static(self.ps.x, self.ps.kind)
-        nb = self.nb
-        for i in range(n):
-            if kind[i] != LIQUID:
-                num, den = 0.0, 0.0
-                for k in range(nb.nn_kernel[i]):
-                    j = nb.nbr[i, k]
-                    if kind[j] == LIQUID:
-                        r_wj = nb.disp(x[i], x[j])
-                        wgt = kernels.w(r_wj.norm(), self.h, self.a_d)
-                        body = self.ps.a_pf[j] + g[None]
-                        num += wgt * (self.ps.p[j] + self.rho0 * body.dot(r_wj))
-                        den += wgt
-                self.ps.p[i] = num / den if den > 0.0 else 0.0
-
     @ti.kernel
     def correct(self, n: ti.i32, dt: float):
         """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles."""

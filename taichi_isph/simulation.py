@@ -87,8 +87,7 @@ class Simulation:
         self.viscosity.add(n)                              # + viscosity (Morris: eq. 2)
         self.capillary.add(n)                              # + pairwise force, eq. 3
         self._predict(n, dt)                               # u* = u^n + Δt a
-        self.pressure.solve(dt, n)                         # PPE with free-surface diagonal
-        self.pressure.extrapolate_walls(n, self.gravity)   # wall p from the liquid (Adami 2012)
+        self.pressure.solve(dt, n, self.gravity)           # PPE with free-surface diagonal and wall rows
         self.pressure.correct(n, dt)                       # u^{n+1} = u* − Δt ∇p/ρ
         self._advect(n, dt)                                # x^{n+1} = x^n + Δt (u^n + u^{n+1})/2
         self.dt = dt
