@@ -5,7 +5,7 @@
 Why (physics.md §11): Young's relation s_sl = s_ll (1 + cos θ)/2 (paper eq. 6) assumes that cohesion
 and adhesion scale alike with s. In ISPH the bulk pressure also acts between liquid and wall particles
 (extrapolated wall pressure), and that part does not scale with β, so hydrophilic angles come out too
-large (measured here: nominal 30° reads ≈ 48°). As for σ, the map is *measured*: sessile drops (2D,
+large (measured: nominal 30° reads ≈ 48°, 60° ≈ 67°, 90° ≈ 92°). As for σ, the map is *measured*: sessile drops (2D,
 R = 20 dx, μ = 0.005 Pa s, 5 capillary times, circle-fit angle averaged over the last quarter) at
 fixed β values, none of them the validation angles; capillary.wetting_ratio() inverts it by
 monotone interpolation in cos θ. Each entry records its command.
@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from taichi_isph import runtime  # noqa: E402
 
-BETAS = (1.10, 1.0, 0.85, 0.6, 0.35, 0.15, 0.03)
+BETAS = (1.0, 0.97, 0.93, 0.85, 0.7, 0.5, 0.3, 0.15, 0.05)
 SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0), ("cosine-2d", 2, "cosine", 4.0, 1.5)]
 
 
@@ -34,7 +34,9 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = 5.0) -> dict:
 
     young = math.degrees(math.acos(max(-1.0, min(1.0, 2 * beta - 1))))
     start = 90.0 if young <= 90.0 else young
-    sim, level = scenarios.sessile_drop(young if 0 < young < 180 else 90.0, radius_dx=20, start_theta_deg=start,
+    # theta_deg only sizes the periodic substrate here (wide enough for a cap at Young's angle, ≥ 12°);
+    # the adhesion is set by adhesion_ratio = β
+    sim, level = scenarios.sessile_drop(min(max(young, 12.0), 170.0), radius_dx=20, start_theta_deg=start,
                                         mu=0.005, profile=profile, adhesion_ratio=beta)
     dx = sim.params.dx
     tc = scenarios.capillary_time(1000.0, 0.072, 20 * dx)
