@@ -6,8 +6,10 @@ ARCHES = ("cpu", "gpu")
 PRECISIONS = ("f32", "f64")
 
 
-def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, quiet: bool = True) -> None:
-    """``ti.init`` with the engine's conventions. ``gpu`` picks CUDA/Vulkan/Metal as Taichi finds them."""
+def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, quiet: bool = True) -> str:
+    """``ti.init`` with the engine's conventions; returns the backend Taichi started on (e.g. "x64",
+    "cuda"). ``gpu`` picks CUDA/Vulkan/Metal as Taichi finds them and raises RuntimeError if Taichi
+    fell back to the CPU (a result labelled gpu must have run on one)."""
     if arch not in ARCHES:
         raise ValueError(f"arch={arch!r} not allowed; allowed: {list(ARCHES)}")
     if precision not in PRECISIONS:
@@ -21,3 +23,7 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, 
     ti.init(arch=ti.cpu if arch == "cpu" else ti.gpu,
             default_fp=ti.f64 if precision == "f64" else ti.f32,
             random_seed=0, log_level=ti.WARN if quiet else ti.INFO, **kw)
+    backend = str(ti.lang.impl.current_cfg().arch).removeprefix("Arch.")
+    if arch == "gpu" and backend in ("x64", "arm64"):
+        raise RuntimeError(f"arch=gpu requested but Taichi started on {backend}: no usable GPU")
+    return backend

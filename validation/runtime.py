@@ -40,17 +40,7 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None) 
     result labelled gpu must have run on one.
     """
     check(arch, precision)
-    import taichi as ti
+    from taichi_isph import runtime
 
-    kwargs = dict(
-        arch=ti.cpu if arch == "cpu" else ti.gpu,
-        default_fp=ti.f32 if precision == "f32" else ti.f64,
-        random_seed=0,
-    )
-    if threads is not None and arch == "cpu":
-        kwargs["cpu_max_num_threads"] = max(1, int(threads))
-    ti.init(**kwargs)
-    backend = str(ti.lang.impl.current_cfg().arch).removeprefix("Arch.")
-    if arch == "gpu" and backend in ("x64", "arm64"):
-        raise RuntimeError(f"arch=gpu requested but Taichi started on {backend}: no usable GPU")
+    backend = runtime.init(arch, precision, threads)
     return ArchInfo(arch=arch, precision=precision, backend=backend, threads=threads)
