@@ -1,5 +1,5 @@
-"""σ verified by the Laplace slope on radii and resolutions *not* used for the calibration
-(calibration.json: 2D R = 15, 20, 25 dx; 3D R = 7, 9, 11 dx). Only pressure differences count:
+"""σ verified by the Laplace slope on radii *not* used for the calibration
+(calibration.json: 2D R = 10, 15, 20, 25, 30 dx; 3D R = 7, 9, 11 dx). Only pressure differences count:
 the bulk carries the ≈ 9.4 σ/r_c virial offset (physics.md §3)."""
 
 import pytest
@@ -9,7 +9,7 @@ from taichi_isph import calibration, capillary
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize("dim,radii,tol", [(2, (10, 18, 30), 0.03), (3, (6, 8, 12), 0.05)])
+@pytest.mark.parametrize("dim,radii,tol", [(2, (12, 18, 27), 0.03), (3, (6, 8, 12), 0.05)])
 def test_calibrated_sigma_verified_on_other_radii(ti_cpu, dim, radii, tol):
     profile = "smooth"
     kappa = capillary.calibration_factor(profile, dim, 6.0, 2.0)

@@ -89,3 +89,24 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
     rayleigh = scenarios.rayleigh_period(2, RHO, SIGMA, R * dx)
     print(f"sign changes {len(crossings)}, period {period / rayleigh:.3f} × Rayleigh, min deformation {ds.min():+.4f}")
     assert len(crossings) >= 2
+
+
+def test_sessile_drop_spreads_to_30_degrees(ti_cpu):
+    """A half-disc (R = 20 dx) on a wall of θ0 = 30° spreads: circle-fit angle within 5° of 30°.
+
+    μ = 0.005 Pa s (Oh ≈ 0.04) so that the drop settles within 5 capillary times; the angle is the
+    mean over the last quarter. The adhesion comes from the measured wetting map (calibration.json)."""
+    sim, level = scenarios.sessile_drop(30.0, radius_dx=20, start_theta_deg=90.0, mu=0.005)
+    assert sim.strengths.wetting_calibrated, "no measured wetting map: run tools/calibrate_wetting.py"
+    dx = sim.params.dx
+    tc = scenarios.capillary_time(RHO, SIGMA, 20 * dx)
+    hist = []
+    sim.run(5 * tc, [Observer(0.1 * tc, lambda s: hist.append(
+        (s.t, observers.contact_angle_circle(s.liquid_positions(), level, dx),
+         observers.contact_angle_cap(s.liquid_positions(), level, dx)["base_half_width"])))], progress=False)
+    h = np.array(hist)
+    last = h[h[:, 0] >= 0.75 * h[-1, 0]]
+    theta = last[:, 1].mean()
+    print(f"θ_fit = {theta:.2f}° ± {last[:, 1].std():.2f}°, base half-width {h[0, 2] / dx:.1f} → {h[-1, 2] / dx:.1f} dx")
+    assert h[-1, 2] > 1.5 * h[0, 2]  # the contact line moved: the base widened by more than half
+    assert abs(theta - 30.0) <= 5.0

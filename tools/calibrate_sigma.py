@@ -1,5 +1,10 @@
 """Measure σ_eff/σ_mf (κ) from the Laplace slope of static drops and store it in calibration.json.
 
+The slope p_c(1/R) is not exactly linear at R/r_c ≈ 1.5–5 (the interface is r_c thick: the local slope
+between R = 15 and 20 dx is 8 % below that between 20 and 25 dx), so κ is the least-squares slope over
+the whole range of radii the engine is verified on (2D: 10–30 dx; 3D: 7–11 dx), and the tests verify
+it on other radii inside that range.
+
     python tools/calibrate_sigma.py [--only smooth-2d ...]
 
 Each entry records the radii, the centre pressures, the fit and this command, so that it can be
@@ -18,8 +23,8 @@ from taichi_isph import runtime  # noqa: E402
 
 # (name, dim, profile, rc/dx, h/dx, calibration radii in dx)
 SETS = [
-    ("smooth-2d", 2, "smooth", 6.0, 2.0, (15, 20, 25)),
-    ("cosine-2d", 2, "cosine", 4.0, 1.5, (15, 20, 25)),
+    ("smooth-2d", 2, "smooth", 6.0, 2.0, (10, 15, 20, 25, 30)),
+    ("cosine-2d", 2, "cosine", 4.0, 1.5, (10, 15, 20, 25, 30)),
     ("smooth-3d", 3, "smooth", 6.0, 2.0, (7, 9, 11)),
     ("cosine-3d", 3, "cosine", 4.0, 1.5, (7, 9, 11)),
 ]

@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from taichi_isph import runtime  # noqa: E402
 
-BETAS = (1.0, 0.97, 0.93, 0.85, 0.7, 0.5, 0.3, 0.15, 0.05)
+BETAS = (1.3, 1.15, 1.0, 0.97, 0.93, 0.85, 0.7, 0.5, 0.3, 0.15, 0.05)
 SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0), ("cosine-2d", 2, "cosine", 4.0, 1.5)]
 
 
@@ -52,6 +52,7 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = 5.0) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", default=None)
+    ap.add_argument("--betas", nargs="*", type=float, default=None, help="measure only these β (merged)")
     args = ap.parse_args(argv)
     runtime.init("cpu", "f64")
     from taichi_isph.calibration import TABLE
@@ -61,12 +62,15 @@ def main(argv=None) -> int:
         if args.only and name not in args.only:
             continue
         points = []
-        for beta in BETAS:
+        for beta in args.betas or BETAS:
             pt = equilibrium_angle(profile, beta)
             print(json.dumps({"set": name, **pt}), flush=True)
             points.append(pt)
         table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
         table.setdefault("wetting", [])
+        if args.betas:  # merge with the points already measured
+            old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
+            points = sorted([p for p in old if p["beta"] not in args.betas] + points, key=lambda p: -p["beta"])
         table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
             "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h, "points": points,
             "command": f"python tools/calibrate_wetting.py --only {name}", "date": datetime.date.today().isoformat()}]
