@@ -40,6 +40,18 @@ def _record_broken(results_dir: Path, errors: dict) -> None:
     )
 
 
+def _profile_table(results_dir: Path, force: bool) -> None:
+    """The pairwise-profile comparison (tools/compare_profiles.py), a report section of its own;
+    rerun only when missing or with --force (it takes ~10 min on 2 cores)."""
+    import subprocess
+
+    out = results_dir / "_sections" / "profiles.json"
+    if out.exists() and not force:
+        return
+    tool = Path(__file__).resolve().parents[1] / "tools" / "compare_profiles.py"
+    subprocess.run([sys.executable, str(tool), "--out", str(out)], check=False)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m reproduce", description=__doc__.split("\n\n")[0])
     ap.add_argument("--tier", default="ci")
@@ -84,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         print("\n".join(summary_lines(outcomes)))
     else:
         print("no validation cases found", file=sys.stderr)
+    _profile_table(results_dir, args.force)
     from reports import build
 
     html_path, pdf_path = build(results_dir, args.out)
