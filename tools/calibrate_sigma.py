@@ -1,9 +1,10 @@
 """Measure σ_eff/σ_mf (κ) from the Laplace slope of static drops and store it in calibration.json.
 
-The slope p_c(1/R) is not exactly linear at R/r_c ≈ 1.5–5 (the interface is r_c thick: the local slope
-between R = 15 and 20 dx is 8 % below that between 20 and 25 dx), so κ is the least-squares slope over
-the whole range of radii the engine is verified on (2D: 10–30 dx; 3D: 7–11 dx), and the tests verify
-it on other radii inside that range.
+The slope p_c(1/R) is linear only once the drop is several interface thicknesses wide: in 2D (smooth,
+r_c = 6 dx) the centre pressures at R = 20, 25, 30 dx lie on one line to 0.02 Pa, while R·(p_c − P0)
+is 0.98 σ at R = 15 dx and 0.89 σ at R = 10 dx (an interface r_c thick on a drop 1.7 r_c wide). So κ is
+the planar-interface value from R ≥ 20 dx in 2D; in 3D, where 20 dx drops cost too much here, from
+R = 7–11 dx. tests/test_laplace.py verifies it on other radii and reports the small-drop deficit.
 
     python tools/calibrate_sigma.py [--only smooth-2d ...]
 
@@ -23,8 +24,8 @@ from taichi_isph import runtime  # noqa: E402
 
 # (name, dim, profile, rc/dx, h/dx, calibration radii in dx)
 SETS = [
-    ("smooth-2d", 2, "smooth", 6.0, 2.0, (10, 15, 20, 25, 30)),
-    ("cosine-2d", 2, "cosine", 4.0, 1.5, (10, 15, 20, 25, 30)),
+    ("smooth-2d", 2, "smooth", 6.0, 2.0, (20, 25, 30)),
+    ("cosine-2d", 2, "cosine", 4.0, 1.5, (20, 25, 30)),
     ("smooth-3d", 3, "smooth", 6.0, 2.0, (7, 9, 11)),
     ("cosine-3d", 3, "cosine", 4.0, 1.5, (7, 9, 11)),
 ]
