@@ -25,7 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from taichi_isph import runtime  # noqa: E402
 
 BETAS = (1.3, 1.15, 1.0, 0.97, 0.93, 0.85, 0.7, 0.5, 0.3, 0.15, 0.05)
-SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0), ("cosine-2d", 2, "cosine", 4.0, 1.5)]
+# Only the engine default is calibrated: the paper's cosine profile runs with Young's eq. 6, as in the
+# paper (its measured θ(β), pinned, is kept in tools/wetting_cosine_2d.json for the record).
+SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0)]
 
 
 def equilibrium_angle(profile: str, beta: float, t_caps: float = 5.0) -> dict:
