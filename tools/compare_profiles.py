@@ -95,7 +95,7 @@ def run_profile(name, quick):
            "shear_modulus_over_capillary": g.get("G_total_over_capillary", g.get("G_over_sigma_R", float("nan")))}
     row.update(ellipse(name, 2.0 if quick else 5.0))
     row.update(square(name, 1.0 if quick else 3.0))
-    row.update(laplace(name, rc, h, (12, 20) if quick else (10, 18, 30)))
+    row.update(laplace(name, rc, h, (21, 24) if quick else (21, 24, 28)))
     for th in (30.0, 150.0):
         s = sessile(name, th, 1.0 if quick else 5.0)
         row.update({f"sessile{int(th)}_{k}": v for k, v in s.items()})
@@ -135,7 +135,7 @@ def main(argv=None) -> int:
         "title": "Pairwise-force profiles compared (2D, R = 20 dx)",
         "text": ("Command: python tools/compare_profiles.py. Ellipse ε = 0.1, water (Oh ≈ 0.008), 5 capillary "
                  "times; square of side 40 dx at μ = 0.02 Pa s after 3 capillary times; σ from the Laplace slope "
-                 "on R = 10, 18, 30 dx with the measured κ; sessile drops at μ = 0.005 Pa s after 5 capillary "
+                 "on R = 21, 24, 28 dx with the measured κ (smaller drops: see test_laplace); sessile drops at μ = 0.005 Pa s after 5 capillary "
                  "times (θ: circle fit, mean over the last quarter). G: affine lattice shear modulus "
                  "(tools/shear_modulus.py) over σ/R." + (" QUICK RUN: not the table." if args.quick else "")),
         "table": {"columns": header, "rows": table}, "raw": rows})
