@@ -113,9 +113,15 @@ CALIBRATION, WETTING = _load_calibration()
 
 
 def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: float, theta_deg: float,
-                  mode: str = "calibrated") -> tuple[float, bool]:
-    """β = s_sl/s_ll for a contact angle θ: from the measured θ(β) map (monotone interpolation in cos θ,
-    tools/calibrate_wetting.py) or, without one or with mode="young", from Young's eq. 6."""
+                  mode: str = "young") -> tuple[float, bool]:
+    """β = s_sl/s_ll for a contact angle θ: Young's eq. 6 (default), or with mode="calibrated" the measured
+    map of the *apparent* sessile-drop angle θ(β) (monotone interpolation in cos θ, tools/calibrate_wetting.py).
+
+    Young is the default because the force balance agrees with it: the 2D capillary rise (h̄ is exact
+    for the adhesion tension σ cos θ) comes within ≈ 5 % with Young's β, and 30 % too high with the
+    map's. The sessile-drop angles of the map are raised by contact-angle hysteresis (spreading drops
+    stall: β = 0.93 reads 48.5° advancing; a 150° cap recedes to 142°), so the map describes the
+    apparent advancing angle, not the adhesion."""
     pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
     if mode == "young" or not pts:
         return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False
@@ -149,7 +155,7 @@ class PairStrengths:
     @classmethod
     def from_sigma_theta(
         cls, profile, dim: int, sigma: float, theta_deg: float, rc: float, h: float, dx: float,
-        kappa: float | None = None, wetting: str = "calibrated", adhesion_ratio: float | None = None,
+        kappa: float | None = None, wetting: str = "young", adhesion_ratio: float | None = None,
     ) -> "PairStrengths":
         if sigma < 0:
             raise ValueError(f"surface tension sigma={sigma} not allowed; allowed: sigma >= 0 N/m")

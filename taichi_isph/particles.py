@@ -15,6 +15,8 @@ class Particles:
     v0    velocity at the start of the step [m/s]
     a     non-pressure acceleration [m/s²] (viscous + pairwise + gravity)
     a_pf  pairwise-force acceleration alone [m/s²] (enters the wall-pressure extrapolation)
+    a_w   acceleration of a solid particle [m/s²] (0 for fixed walls; rigid grains: set by rigid.py;
+          enters the wall-pressure extrapolation)
     p     pressure [Pa]                 rho    kernel-summation density [kg/m³]
     kind  LIQUID / WALL / BODY          body   rigid-body id (−1 if none)
     """
@@ -29,6 +31,7 @@ class Particles:
         self.v0 = ti.field(vec, capacity)
         self.a = ti.field(vec, capacity)
         self.a_pf = ti.field(vec, capacity)
+        self.a_w = ti.field(vec, capacity)
         self.p = ti.field(float, capacity)
         self.rho = ti.field(float, capacity)
         self.kind = ti.field(ti.i32, capacity)
@@ -59,6 +62,7 @@ class Particles:
         self.v0.fill(0)
         self.a.fill(0)
         self.a_pf.fill(0)
+        self.a_w.fill(0)
         self.rho.fill(0)
 
     def to_numpy(self) -> dict[str, np.ndarray]:

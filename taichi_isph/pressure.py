@@ -29,7 +29,7 @@ import numpy as np
 import taichi as ti
 
 from . import kernels
-from .particles import LIQUID
+from .particles import BODY, LIQUID
 
 
 def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dict[str, float]:
@@ -69,6 +69,9 @@ class PressureProjection:
         # per step and reused by every CG iteration
         self.kernel_capacity = neighbours.kernel_capacity
         self.B = ti.field(float, (cap, self.kernel_capacity))
+        # pressure-gradient acceleration of BODY particles from their liquid neighbours [m/s²]: the exact
+        # reaction of the liquid's, summed into the force on a rigid grain (rigid.py)
+        self.a_body = ti.Vector.field(self.dim, float, cap)
         self.iterations = 0
         self.residual = 0.0
 
@@ -129,7 +132,7 @@ class PressureProjection:
                     if kind[j] == LIQUID:
                         r_wj = nb.disp(x[i], x[j])
                         bij = self.coef(r_wj)
-                        rhs += bij * self.rho0 * (g[None] + self.ps.a_pf[j]).dot(r_wj)
+                        rhs += bij * self.rho0 * (g[None] + self.ps.a_pf[j] - self.ps.a_w[i]).dot(r_wj)
                     self.B[i, k] = bij
                     diag += bij
             else:
@@ -214,7 +217,8 @@ class PressureProjection:
     # -- walls and gradient -----------------------------------------------------------------------
     @ti.kernel
     def correct(self, n: ti.i32, dt: float):
-        """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles."""
+        """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles; for BODY particles the same
+        acceleration from liquid neighbours only is stored in ``a_body`` (velocity untouched)."""
         x, kind, p = ti.static(self.ps.x, self.ps.kind, self.ps.p)
         nb = self.nb
         c = self.mass / self.rho0**2
@@ -227,3 +231,12 @@ class PressureProjection:
                     r = r_ij.norm()
                     acc -= c * (p[i] + p[j]) * kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
                 self.ps.v[i] += dt * acc
+            elif kind[i] == BODY:
+                acc = ti.Vector.zero(float, self.dim)
+                for k in range(nb.nn_kernel[i]):
+                    j = nb.nbr[i, k]
+                    if kind[j] == LIQUID:
+                        r_ij = nb.disp(x[i], x[j])
+                        r = r_ij.norm()
+                        acc -= c * (p[i] + p[j]) * kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
+                self.a_body[i] = acc

@@ -69,7 +69,7 @@ def sessile_drop(theta_deg: float, radius_dx: float = 20.0, start_theta_deg: flo
     width = 2.0 * math.ceil(half / dx) * dx
     base = dict(dim=dim, dx=dx, sigma=0.072, mu=1e-3, theta_deg=theta_deg, gravity=(0.0,) * dim)
     base.update(param_kw)
-    probe = SimParams(**base)
+    probe = SimParams(**{**base, "domain_lo": (0.0,) * dim, "domain_hi": (1.0,) * dim, "periodic": (False,) * dim})
     layers = wall_layers(probe)
     height = R_start * 2.2 + 10 * dx
     lo = (0.0,) * (dim - 1)
@@ -105,3 +105,40 @@ def tank(width_dx: int, depth_dx: int, dx: float = 1e-4, gravity: float = 9.81, 
     x = np.vstack([liquid, walls])
     kind = np.r_[np.full(len(liquid), LIQUID), np.full(len(walls), WALL)].astype(np.int32)
     return Simulation(params, x, kind)
+
+
+def immersed_grain(density: float, radius_dx: int = 9, width_dx: int = 40, depth_dx: int = 40,
+                   centre_dx: tuple[int, int] | None = None, dx: float = 1e-4, gravity: float = 9.81,
+                   sigma: float = 0.0, rigid_kw: dict | None = None, **param_kw):
+    """A free rigid disc of solid ``density`` [kg/m³] and radius ``radius_dx`` immersed in the 2D tank of
+    :func:`tank` (centre default: mid-width, mid-depth). The centre sits on a lattice corner, so the grain's
+    centre-aligned shell continues the liquid lattice and exactly the liquid points inside the disc are
+    removed. The pressure starts hydrostatic, p = ρ g (D − y), liquid and grain alike. ``rigid_kw`` are
+    keyword arguments of rigid.RigidBodies. Returns the Simulation; the grain is ``sim.bodies``."""
+    from .rigid import Grain, RigidBodies
+    from .simulation import Simulation
+
+    base = dict(dim=2, dx=dx, sigma=sigma, mu=1e-3, gravity=(0.0, -gravity), theta_deg=90.0)
+    base.update(param_kw)
+    layers = wall_layers(SimParams(**base))
+    W, D = width_dx * dx, depth_dx * dx
+    H = int(depth_dx * 1.5) * dx
+    base.update(domain_lo=(-(layers + 1) * dx, -(layers + 1) * dx), domain_hi=(W + (layers + 1) * dx, H),
+                periodic=(False, False))
+    params = SimParams(**base)
+    cx, cy = centre_dx if centre_dx is not None else (width_dx // 2, depth_dx // 2)
+    centre, R = np.array([cx * dx, cy * dx]), radius_dx * dx
+    if not (R < centre[0] < W - R and R < centre[1] < D - R):
+        raise ValueError(f"grain at centre_dx={(cx, cy)} with radius_dx={radius_dx} not inside the liquid; "
+                         f"allowed: radius_dx < centre < tank size - radius_dx")
+    bodies = RigidBodies([Grain(tuple(centre), R, density)], **(rigid_kw or {}))
+    xb, kb, bb = bodies.particles(params)
+    liquid = geometry.lattice_box((0.0, 0.0), (W, D), dx)
+    liquid = liquid[np.linalg.norm(liquid - centre, axis=1) >= R]
+    walls = geometry.box_walls((0.0, 0.0), (W, H), dx, layers, sides=("-x", "+x", "-y"))
+    x = np.vstack([liquid, walls, xb])
+    kind = np.r_[np.full(len(liquid), LIQUID), np.full(len(walls), WALL), kb].astype(np.int32)
+    body = np.r_[np.full(len(liquid) + len(walls), -1), bb].astype(np.int32)
+    p = params.rho0 * gravity * np.maximum(D - x[:, 1], 0.0)
+    p[kind == WALL] = 0.0
+    return Simulation(params, x, kind, body=body, p=p, bodies=bodies)

@@ -39,7 +39,7 @@ class Observer:
 @ti.data_oriented
 class Simulation:
     def __init__(self, params: SimParams, x: np.ndarray, kind: np.ndarray, v: np.ndarray | None = None,
-                 body: np.ndarray | None = None, p: np.ndarray | None = None):
+                 body: np.ndarray | None = None, p: np.ndarray | None = None, bodies=None):
         self.params = params
         d = params.dim
         x = np.asarray(x, dtype=np.float64)
@@ -67,6 +67,9 @@ class Simulation:
         self.viscosity = VISCOSITY_MODELS[params.viscosity](self.particles, self.neighbours, params)
         self.pressure = PressureProjection(self.particles, self.neighbours, params)
         self.timestep = TimeStep(self.particles, params)
+        self.bodies = bodies                               # free rigid grains (rigid.RigidBodies) or None
+        if bodies is not None:
+            bodies.attach(self)
         self.t = 0.0
         self.steps = 0
         self.dt = 0.0
@@ -89,6 +92,8 @@ class Simulation:
         self._predict(n, dt)                               # u* = u^n + Δt a
         self.pressure.solve(dt, n, self.gravity)           # PPE with free-surface diagonal and wall rows
         self.pressure.correct(n, dt)                       # u^{n+1} = u* − Δt ∇p/ρ
+        if self.bodies is not None:
+            self.bodies.advance(dt)                        # grain force → Newton–Euler + DEM → move body particles
         self._advect(n, dt)                                # x^{n+1} = x^n + Δt (u^n + u^{n+1})/2
         self.dt = dt
         self.t += dt
@@ -209,7 +214,7 @@ class Simulation:
             bar.close()
             self.wall_time += time.perf_counter() - start
         for ob in observers:
-            if self.t < ob.next_t - ob.every + 1e-15:  # last call was before the end
+            if self.t > ob.next_t - ob.every + 1e-15:  # the last call was before the final state
                 ob.fn(self)
 
     def _check_health(self) -> None:

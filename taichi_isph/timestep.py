@@ -14,7 +14,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .particles import LIQUID
+from .particles import LIQUID, WALL
 
 
 @ti.data_oriented
@@ -39,8 +39,9 @@ class TimeStep:
     def _maxima(self, n: ti.i32) -> ti.types.vector(2, float):
         vm, pm = 0.0, 0.0
         for i in range(n):
-            if self.ps.kind[i] == LIQUID:
+            if self.ps.kind[i] != WALL:  # liquid and moving grains
                 ti.atomic_max(vm, self.ps.v[i].norm())
+            if self.ps.kind[i] == LIQUID:
                 ti.atomic_max(pm, ti.abs(self.ps.p[i]))
         return ti.Vector([vm, pm])
 

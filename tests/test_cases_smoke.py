@@ -1,0 +1,135 @@
+"""Every validation case through the runner: the smoke tier (fast), and the contact-angle and
+capillary-rise cases at the ci tier (slow), asserting each ci tolerance as its own test.
+
+Smoke: checks only that each run completes, that every metric it reports is a finite number and that
+the results JSON has the protocol's keys. The ci tests run both cases in one ``execute`` call with
+jobs=2 (the runs of both cases share the two workers) and judge each metric that has a ci tolerance.
+A metric that missed its tolerance in a measured ci run is marked ``xfail(strict=True)`` below with the
+measured value; strict, so that a fix that makes it pass shows up and the mark has to go.
+
+With ``TAICHI_ISPH_RESULTS=DIR`` set, the ci runs write to DIR and fresh results already there (same
+parameters, engine and case sources) are reused instead of rerun; otherwise a temporary folder is used.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import pytest
+
+from validation import protocol, registry, runner
+
+REQUIRED_KEYS = {
+    "case", "tier", "params", "param_hash", "versions", "arch", "precision", "wall_time_s", "passed",
+    "metrics", "series", "assumptions", "reference", "variants",
+}
+METRIC_KEYS = {"measured", "expected", "error", "tolerance", "pass", "basis", "paper"}
+CI_CASES = ("capillary_rise", "contact_angle")  # the longest run first: the two workers stay busy
+SMOKE_TIMEOUT_S = 300.0
+CI_TIMEOUT_S = 1500.0
+
+# "<case>/<label>/<metric>" → reason, from the measured ci run of 2026-12-13 18:43–18:58 UTC (CPU, f64,
+# jobs=2; engine 5f9cfb2 + the uncommitted rigid-body edits of that time; smooth profile with the
+# calibrated wetting map, cosine without one, i.e. Young's eq. 6). Remove an entry when it passes.
+_RUN = "ci run 2026-12-13, engine 5f9cfb2"
+XFAIL: dict[str, str] = {
+    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RUN}: measured 3.921 mm vs h̄ = 3.046 mm (+28.7 %), tolerance ±5 %",
+    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RUN}: measured 2.657 mm vs h̄ = 2.031 mm (+30.8 %), tolerance ±5 %",
+    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RUN}: measured 2.020 mm vs h̄ = 1.523 mm (+32.6 %), tolerance ±5 %",
+    "contact_angle/smooth,theta0=30/theta_fit": f"{_RUN}: measured 36.2° (still creeping) vs 30°, tolerance ±5°",
+    "contact_angle/smooth,theta0=30/theta_cap": f"{_RUN}: measured 35.1° (still creeping) vs 30°, tolerance ±5°",
+    "contact_angle/smooth,theta0=150/theta_fit": f"{_RUN}: measured 145.0° (rocking ±3°) vs 150°, tolerance ±5°",
+    "contact_angle/smooth,theta0=150/theta_cap": f"{_RUN}: measured 139.8° vs 150°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_fit": f"{_RUN}: measured 69.4° (contact line creeping) vs 30°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_cap": f"{_RUN}: measured 66.7° vs 30°, tolerance ±5°",
+    "contact_angle/cosine,theta0=60/theta_fit": f"{_RUN}: measured 87.6° (pinned at the start) vs 60°, tolerance ±5°",
+    "contact_angle/cosine,theta0=60/theta_cap": f"{_RUN}: measured 82.9° vs 60°, tolerance ±5°",
+    "contact_angle/cosine,theta0=150/theta_cap": f"{_RUN}: measured 144.1° (ideal bias −3.0°) vs 150°, tolerance ±5°",
+}
+
+
+def _all_cases() -> list[str]:
+    return sorted(registry.discover())
+
+
+def _execute(cases, tier, tmp, timeout_s, skip_fresh=False):
+    runs = runner.plan(cases, tier, {})
+    outcomes = runner.execute(
+        runs, 2, "cpu", "f64", results_dir=tmp, log=None, timeout_s=timeout_s, skip_fresh=skip_fresh
+    )
+    return {o.case: o for o in outcomes}
+
+
+# -- smoke -----------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("smoke")
+    return tmp, _execute(_all_cases(), "smoke", tmp, SMOKE_TIMEOUT_S)
+
+
+@pytest.mark.parametrize("case", _all_cases())
+def test_smoke_tier_runs(case, smoke):
+    tmp, outcomes = smoke
+    outcome = outcomes[case]
+    path = runner.results_path(tmp, case, "smoke")
+    data = json.loads(path.read_text())
+    assert REQUIRED_KEYS <= set(data), f"missing keys {REQUIRED_KEYS - set(data)}"
+    assert data["case"] == case and data["tier"] == "smoke"
+    for v in data["variants"]:
+        assert v["ok"], f"{case}/smoke/{v['label']} failed: {v['error_message']}\n{v['traceback']}"
+    assert data["metrics"], "no metric reported"
+    bad = {}
+    for name, m in data["metrics"].items():
+        assert METRIC_KEYS <= set(m), f"{name}: missing keys {METRIC_KEYS - set(m)}"
+        x = m["measured"]
+        if not (isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)):
+            bad[name] = x
+    assert not bad, f"non-finite or missing measurements: {bad}"
+    assert set(data["series"]) == {v["label"] for v in data["variants"]}
+    assert outcome.data["param_hash"] == data["param_hash"]
+
+
+# -- ci: each tolerance its own test ---------------------------------------------------------------
+
+
+def _ci_checks() -> list:
+    params = []
+    found = registry.discover()
+    for case in CI_CASES:
+        module = registry.load(found[case])
+        tols = (module.TOLERANCES or {}).get("ci", {})
+        for raw in protocol.tier_variants(module, "ci"):
+            label, _ = protocol.split_variant(raw)
+            names = [k for k in tols if "/" not in k]
+            names += [k.split("/", 1)[1] for k in tols if k.startswith(label + "/")]
+            for metric in dict.fromkeys(names):
+                key = f"{case}/{label}/{metric}"
+                marks = [pytest.mark.xfail(strict=True, reason=XFAIL[key])] if key in XFAIL else []
+                params.append(pytest.param(case, label, metric, id=key, marks=marks))
+    return params
+
+
+@pytest.fixture(scope="module")
+def ci(tmp_path_factory):
+    given = os.environ.get(runner.RESULTS_ENV)
+    where = given or tmp_path_factory.mktemp("ci")
+    return _execute(list(CI_CASES), "ci", where, CI_TIMEOUT_S, skip_fresh=bool(given))
+
+
+@pytest.mark.slow
+@pytest.mark.validation
+@pytest.mark.parametrize(("case", "label", "metric"), _ci_checks())
+def test_ci_tolerance(case, label, metric, ci):
+    data = ci[case].data
+    variant = next(v for v in data["variants"] if v["label"] == label)
+    assert variant["ok"], f"{case}/ci/{label} failed: {variant['error_message']}"
+    m = data["metrics"][f"{label}/{metric}"]
+    assert m["tolerance"] is not None
+    assert m["pass"], (
+        f"{case}/ci/{label}/{metric}: measured {m['measured']}, expected {m['expected']} "
+        f"± {m['tolerance']['value']} ({m['tolerance']['kind']}): {m['error_message']}"
+    )

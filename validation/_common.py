@@ -1,0 +1,75 @@
+"""Helpers shared by the validation cases (not a case: the registry skips modules named ``_*``).
+
+Nothing here imports Taichi; everything works on plain lists / NumPy arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def window(values: Sequence[float], fraction: float) -> np.ndarray:
+    """The last ``fraction`` of a time series (at least one sample), NaNs dropped."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return v
+    k = max(1, int(math.ceil(fraction * v.size)))
+    w = v[-k:]
+    return w[np.isfinite(w)]
+
+
+def window_mean(values: Sequence[float], fraction: float) -> float:
+    """Mean over the last ``fraction`` of a time series (NaN if nothing finite is there)."""
+    w = window(values, fraction)
+    return float(w.mean()) if w.size else float("nan")
+
+
+def window_std(values: Sequence[float], fraction: float) -> float:
+    w = window(values, fraction)
+    return float(w.std()) if w.size else float("nan")
+
+
+def window_drift(values: Sequence[float], fraction: float) -> float:
+    """Flatness of a series at its end: mean of the last fraction/2 minus mean of the fraction/2 before.
+
+    Zero for a settled series; for a relaxing one it is about the change over half the window.
+    """
+    v = np.asarray(values, dtype=float)
+    k = max(1, int(math.ceil(0.5 * fraction * v.size)))
+    if v.size < 2 * k:
+        return float("nan")
+    last, before = v[-k:], v[-2 * k : -k]
+    last, before = last[np.isfinite(last)], before[np.isfinite(before)]
+    if not (last.size and before.size):
+        return float("nan")
+    return float(last.mean() - before.mean())
+
+
+def unwrap_periodic(x: np.ndarray, centre: Sequence[float | None], length: Sequence[float | None]) -> np.ndarray:
+    """Copy of positions ``x`` with each periodic axis a (``length[a]`` not None) mapped into
+    [centre[a] − L/2, centre[a] + L/2), so that a body centred near ``centre`` is in one piece."""
+    y = np.array(x, dtype=float, copy=True)
+    for a, (c, L) in enumerate(zip(centre, length, strict=True)):
+        if L is None or c is None:
+            continue
+        y[:, a] = c + (y[:, a] - c + 0.5 * L) % L - 0.5 * L
+    return y
+
+
+def finite(x) -> float:
+    """float(x), NaN for None or anything non-numeric."""
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def rounded(values, digits: int = 4) -> list:
+    """A JSON-friendly list of floats rounded to ``digits`` significant decimals (NaN → None)."""
+    out = []
+    for v in np.asarray(values, dtype=float).reshape(-1):
+        out.append(None if not math.isfinite(v) else float(f"{v:.{digits}g}"))
+    return out

@@ -1,0 +1,455 @@
+"""Capillary rise between two vertical plates in 2D (Nair & Pöschel 2017, §3.2, Table 1, Fig. 3).
+
+Two parallel plates with a gap w between them dip into a liquid reservoir that is periodic along the
+horizontal axis, under gravity. The liquid wets the plates (contact angle θ < 90°) and rises in the
+gap. The vertical force balance on the liquid in the gap is exact for the *mean* height of that
+liquid above the far, flat reservoir level (physics.md §8): two contact lines pull 2σ cosθ per unit
+depth, the raised liquid weighs ρ g w h̄, so h̄ = 2σ cosθ / (ρ g w). The meniscus bottom lies lower
+by ≈ B(θ) w, B(θ) = (1−sinθ)/(2cosθ) − (π/2 − θ − sinθ cosθ)/(4cos²θ) (the area between a circular
+meniscus and its bottom tangent). Both heights are measured in the run relative to the reservoir
+level measured in the same run in the middle of the outer region, far from the plates (the
+reservoir level falls as liquid rises: the domain is finite).
+
+The paper's "analytical" column (5.01/2.78/1.56 mm at w = 0.50/0.75/1.00 mm) is not ∝ 1/w
+(h·w = 2.505, 2.085, 1.56 mm²), so its inputs are unknown (physics.md §8): we compare with the
+exact formula for our own stated inputs and show the paper's table beside ours.
+
+Reference: P. Nair, T. Pöschel, "Dynamic capillary phenomena using Incompressible SPH", Powders
+and Grains 2017, EPJ Web of Conferences 140, 09003 (2017), §3.2, Table 1, Fig. 3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from validation import _common as cm
+from validation.protocol import Tolerance
+
+NAME = "capillary_rise"
+REFERENCE = (
+    "P. Nair, T. Pöschel, Dynamic capillary phenomena using Incompressible SPH, Powders and Grains 2017, "
+    "EPJ Web Conf. 140, 09003 (2017), §3.2, Table 1, Fig. 3"
+)
+
+# 3M Fluorinert FC-40 (perfluoro tri-n-butylamine mixture), product data at 25 °C
+FC40 = {"rho": 1855.0, "sigma": 0.016, "mu": 4.1e-3}  # kg/m³, N/m, Pa s (ν = 2.2 cSt)
+
+ASSUMPTIONS = [
+    "Liquid: 3M Fluorinert FC-40 (ρ = 1855 kg/m³, σ = 0.016 N/m, μ = 4.1 mPa s, ν = 2.2 cSt; 3M data "
+    "at 25 °C); the paper does not name its liquid. Chosen for its small σ/ρ (8.6e-6 m³/s², capillary "
+    "length 0.94 mm), which keeps the rise at 61/27/15 particles at w = 0.50/0.75/1.00 mm and gap/dx = "
+    "10, and for its viscosity, which damps the rise close to critically at w = 0.5 mm (12ν/w² ≈ "
+    "2√(g/L), L the liquid column in the gap) so that it settles in affordable time. Viscosity does not "
+    "enter the equilibrium height.",
+    "Contact angle θ = 30° on both plates and on the floor (a model wall property, like the paper's; "
+    "not a measured FC-40 value): ≤ 45° so that a 1° error in θ moves h̄ by only tan θ · 1° = 1.0 %.",
+    "Adhesion: Young's eq. 6 (the paper's, and the engine default wetting='young'). With the apparent-angle "
+    "map of sessile drops (wetting='calibrated', β = 1.093 at 30°) the rise came out +29 to +33 % (measured "
+    "2026-12-13): the map absorbs the drops' contact-angle hysteresis, while h̄ measures the adhesion tension.",
+    "Resolution: dx = w / gap_dx with gap_dx = 10 at ci, 20 at paper (the same particle count across "
+    "every gap); smoke: gap_dx = 6 and a few steps (checks only that it runs).",
+    "Plates: thickness = wall_layers(params) layers (≥ r_c and ≥ 2h, physics.md §3), bottom edge "
+    "plate_bottom_dx above the floor, top at least 1.25 h̄ + r_c above the initial level.",
+    "Reservoir: periodic along x; the outer region between the outer faces of neighbouring plates is "
+    "outer_lc capillary lengths wide, so that the outer menisci leave the measuring band in its "
+    "middle (a quarter of the outer region) raised by ≤ ~2 % of h̄ (reported as reservoir_bias_est, "
+    "from the exact single-wall meniscus profile superposed for both faces); initial depth depth_dx "
+    "particles, with a floor wall of wall_layers layers. The liquid starts flat at the reservoir level "
+    "in the gap too (no initial rise, nothing placed near the answer).",
+    "Heights: h_mean = liquid_height_mean over the gap (particle count × dx² / w) minus the same over "
+    "the reservoir band; h_bottom = interface_height of the two central gap columns minus the "
+    "reservoir level. Each is the mean over the last average_fraction (25 %) of the run.",
+    "Equilibrium: a fixed run time per width, 0.12/0.16/0.28 s at w = 0.50/0.75/1.00 mm (ci), from "
+    "the settling time of the linearised rise (near-critically damped at 0.5 mm, where a prototype "
+    "was flat to 0.1 % from 0.09 s on; underdamped at the wider gaps, amplitude decay ≥ 6ν/w²) and "
+    "the CPU budget, never from the result; the flatness is reported as rise_drift = (mean of the "
+    "last 12.5 % − mean of the 12.5 % before) / h̄, and rise_std over the last 25 %. A drift above "
+    "~1 % means the run had not settled.",
+    "Time step: the engine's limits at dt_safety = 1 (the capillary limit binds). Larger steps "
+    "(2×, 4×) were tried in a prototype and raised the spurious velocity 40–100×, which shook the "
+    "contact lines loose; rejected.",
+    "Profiles: the default smooth well at ci (3 runs, to fit the CPU budget); the paper's cosine "
+    "profile beside it at the paper tier (6 runs).",
+]
+
+
+@dataclass(frozen=True)
+class Params:
+    width: float = 0.5e-3  # gap between the plates w [m]
+    gap_dx: int = 20  # w / dx: particles across the gap
+    profile: str = "smooth"  # pairwise-force profile: "smooth" (engine default) or "cosine" (paper eq. 3)
+    rho: float = FC40["rho"]  # liquid density [kg/m³]
+    sigma: float = FC40["sigma"]  # surface tension [N/m]
+    mu: float = FC40["mu"]  # dynamic viscosity [Pa s]
+    theta0: float = 30.0  # static contact angle on the plates and the floor [deg]
+    g: float = 9.81  # gravitational acceleration [m/s²]
+    reservoir_bias_max: float = 0.01  # outer region made wide enough that the outer menisci raise the
+    #                                   reservoir measuring band by at most this fraction of h̄
+    depth_dx: int = 14  # initial liquid depth above the floor, in dx
+    plate_bottom_dx: int = 6  # plate bottom edge above the floor, in dx
+    plate_layers: int = 0  # plate thickness in particle layers (0: wall_layers(params))
+    t_end: float = 0.1  # simulated time [s]
+    max_steps: int = 0  # stop after this many steps (0: no limit; smoke only)
+    samples: int = 200  # h(t) samples over the run
+    average_fraction: float = 0.25  # heights averaged over this last fraction of the run
+    dt_safety: float = 1.0  # multiplies every engine time-step limit
+    wetting: str = "young"  # s_sl from Young's eq. 6 (paper), or "calibrated" (engine's apparent-angle map)
+
+    def __post_init__(self):
+        checks = [
+            ("wetting", self.wetting in ("calibrated", "young"), "'calibrated' or 'young'"),
+            ("width", self.width > 0, "width > 0 m"),
+            ("gap_dx", isinstance(self.gap_dx, int) and self.gap_dx >= 4, "an integer >= 4"),
+            ("profile", self.profile in ("smooth", "cosine"), "'smooth' or 'cosine'"),
+            ("theta0", 0.0 < self.theta0 < 90.0, "0 < theta0 < 90 (a wetting liquid rises)"),
+            ("reservoir_bias_max", 0 < self.reservoir_bias_max < 1, "0 < reservoir_bias_max < 1"),
+            ("depth_dx", self.depth_dx > self.plate_bottom_dx, "depth_dx > plate_bottom_dx"),
+            ("plate_bottom_dx", self.plate_bottom_dx >= 1, "plate_bottom_dx >= 1"),
+            ("t_end", self.t_end > 0, "t_end > 0 s"),
+            ("samples", self.samples >= 4, "samples >= 4"),
+            ("average_fraction", 0 < self.average_fraction <= 1, "0 < average_fraction <= 1"),
+            ("rho", self.rho > 0, "rho > 0"),
+            ("sigma", self.sigma > 0, "sigma > 0"),
+            ("mu", self.mu > 0, "mu > 0"),
+            ("g", self.g > 0, "g > 0"),
+        ]
+        for name, ok, allowed in checks:
+            if not ok:
+                raise ValueError(f"parameter {name}={getattr(self, name)!r} not allowed; allowed: {allowed}")
+
+
+# Fixed run times per width [s], from the settling time of the linearised rise
+# L x'' + (12ν/w²) L x' + g x = 0 (L ≈ h̄ + immersion + reservoir added mass ≈ 3–4 mm): near-critical
+# at w = 0.5 mm (settled by ≈ 0.09 s in a prototype), underdamped at 0.75 and 1.0 mm where the
+# amplitude decays at ≥ 6ν/w² = 23 and 13 /s (a prototype at 1.0 mm decayed at ≈ 24 /s).
+_WIDTHS = (0.50e-3, 0.75e-3, 1.00e-3)
+_CI_T_END = {0.50e-3: 0.12, 0.75e-3: 0.16, 1.00e-3: 0.28}
+
+
+def _label(w: float, profile: str = "smooth") -> str:
+    return f"w={1e3 * w:.2f}mm" + ("" if profile == "smooth" else f",{profile}")
+
+
+TIERS = {
+    "smoke": {"gap_dx": 6, "width": 1.0e-3, "t_end": 1.0e-3, "max_steps": 30, "samples": 5,
+              "reservoir_bias_max": 0.2, "depth_dx": 10, "plate_bottom_dx": 4},
+    "ci": {"gap_dx": 10},
+    "paper": {"gap_dx": 20},
+}
+
+VARIANTS = {
+    "smoke": [{"label": "smooth", "profile": "smooth"}, {"label": "cosine", "profile": "cosine"}],
+    "ci": [{"label": _label(w), "width": w, "t_end": _CI_T_END[w]} for w in _WIDTHS],
+    "paper": [
+        {"label": _label(w, prof), "width": w, "profile": prof, "t_end": 1.25 * _CI_T_END[w]}
+        for prof in ("smooth", "cosine")
+        for w in _WIDTHS
+    ],
+}
+
+
+# -- analytical references (physics.md §8) ---------------------------------------------------------
+
+
+def capillary_length(p: Params) -> float:
+    return math.sqrt(p.sigma / (p.rho * p.g))
+
+
+def mean_rise(p: Params) -> float:
+    """h̄ = 2σ cosθ / (ρ g w) [m]: exact for the mean height in the gap above the far level."""
+    return 2.0 * p.sigma * math.cos(math.radians(p.theta0)) / (p.rho * p.g * p.width)
+
+
+def b_coefficient(theta_deg: float) -> float:
+    """B(θ) = (1−sinθ)/(2cosθ) − (π/2 − θ − sinθ cosθ)/(4cos²θ): meniscus bottom = h̄ − B w."""
+    t = math.radians(theta_deg)
+    s, c = math.sin(t), math.cos(t)
+    return (1.0 - s) / (2.0 * c) - (0.5 * math.pi - t - s * c) / (4.0 * c * c)
+
+
+def wall_meniscus(d: np.ndarray, lc: float, theta_deg: float) -> np.ndarray:
+    """Height of the exact 2D meniscus at distance d from one vertical wall (de Gennes, Brochard-Wyart,
+    Quéré, *Capillarity and Wetting Phenomena*, §1.2): d/lc = arccosh(2lc/z) − √(4 − z²/lc²) − (same
+    at z0), z0 = lc √(2(1 − sinθ)) the rise at the wall."""
+    from scipy.optimize import brentq
+
+    z0 = lc * math.sqrt(2.0 * (1.0 - math.sin(math.radians(theta_deg))))
+
+    def xi(z):
+        return math.acosh(2.0 * lc / z) - math.sqrt(4.0 - (z / lc) ** 2)
+
+    x0 = xi(z0)
+    out = []
+    for di in np.atleast_1d(d):
+        target = di / lc + x0
+        lo = 1e-12 * lc
+        if xi(lo) <= target:
+            out.append(0.0)
+        elif di <= 0:
+            out.append(z0)
+        else:
+            out.append(brentq(lambda z, t=target: xi(z) - t, lo, z0))
+    return np.asarray(out)
+
+
+# -- set-up ----------------------------------------------------------------------------------------
+
+
+def _sim_params(p: Params, domain_lo=(0.0, 0.0), domain_hi=(1.0, 1.0)):
+    from taichi_isph.params import SimParams
+
+    return SimParams(
+        dim=2, dx=p.width / p.gap_dx, rho0=p.rho, mu=p.mu, sigma=p.sigma, theta_deg=p.theta0,
+        gravity=(0.0, -p.g), profile=p.profile, dt_safety=p.dt_safety, wetting=p.wetting,
+        domain_lo=tuple(domain_lo), domain_hi=tuple(domain_hi), periodic=(True, False),
+    )
+
+
+def layout(p: Params) -> dict:
+    """Geometry in particle units (no Taichi): columns of the outer region / plates / gap, heights."""
+    from taichi_isph.scenarios import wall_layers
+
+    dx = p.width / p.gap_dx
+    probe = _sim_params(p)
+    layers = wall_layers(probe)
+    plate = p.plate_layers or layers
+    lc = capillary_length(p)
+    n_out = 2 * max(int(math.ceil(lc / dx)), int(math.ceil(probe.rc / dx)))
+    while True:  # the narrowest outer region whose measuring band is biased by <= reservoir_bias_max
+        band = _band(n_out)
+        if _bias(p, dx, n_out, band) <= p.reservoir_bias_max or n_out > 400 * lc / dx:
+            break
+        n_out += 2
+    n_cols = n_out + 2 * plate + p.gap_dx
+    h_dx = mean_rise(p) / dx
+    top = p.depth_dx + int(math.ceil(1.15 * h_dx + probe.rc / dx)) + 4
+    return {
+        "dx": dx, "layers": layers, "plate": plate, "n_out": n_out, "n_cols": n_cols, "top": top,
+        "band": band, "length": n_cols * dx, "x_gap_lo": (0.5 * n_out + plate) * dx,
+        "x_gap_hi": (0.5 * n_out + plate + p.gap_dx) * dx, "rc": probe.rc, "h": probe.h,
+    }
+
+
+def _band(n_out: int) -> int:
+    """Columns of the reservoir measuring band: the middle quarter of the outer region (even, >= 2)."""
+    return max(2, 2 * int(round(0.125 * n_out)))
+
+
+def build(p: Params):
+    """The Simulation: floor, two plates in the middle of a periodic reservoir. Returns (sim, layout).
+
+    x is periodic on [0, L); the outer region is split across x = 0 (its middle), plates and gap are
+    in the middle of the box. The liquid fills y ∈ [0, depth) outside the plates, the gap included.
+    """
+    from taichi_isph import geometry
+    from taichi_isph.particles import LIQUID, WALL
+    from taichi_isph.simulation import Simulation
+
+    lay = layout(p)
+    dx, L = lay["dx"], lay["length"]
+    plate_lo_l = lay["x_gap_lo"] - lay["plate"] * dx
+    plate_hi_r = lay["x_gap_hi"] + lay["plate"] * dx
+    y_plate, y_top = p.plate_bottom_dx * dx, lay["top"] * dx
+    floor = geometry.lattice_box((0.0, -lay["layers"] * dx), (L, 0.0), dx)
+    left = geometry.lattice_box((plate_lo_l, y_plate), (lay["x_gap_lo"], y_top), dx)
+    right = geometry.lattice_box((lay["x_gap_hi"], y_plate), (plate_hi_r, y_top), dx)
+    liquid = geometry.lattice_box((0.0, 0.0), (L, p.depth_dx * dx), dx)
+    xs, ys = liquid[:, 0], liquid[:, 1]
+    in_plate = (ys > y_plate) & (
+        ((xs > plate_lo_l) & (xs < lay["x_gap_lo"])) | ((xs > lay["x_gap_hi"]) & (xs < plate_hi_r))
+    )
+    liquid = liquid[~in_plate]
+    walls = np.vstack([floor, left, right])
+    x = np.vstack([liquid, walls])
+    kind = np.r_[np.full(len(liquid), LIQUID), np.full(len(walls), WALL)].astype(np.int32)
+    params = _sim_params(p, (0.0, -(lay["layers"] + 1) * dx), (L, (lay["top"] + 2) * dx))
+    lay["plates"] = [(plate_lo_l, lay["x_gap_lo"], y_plate, y_top), (lay["x_gap_hi"], plate_hi_r, y_plate, y_top)]
+    return Simulation(params, x, kind), lay
+
+
+def _bias(p: Params, dx: float, n_out: int, band: int) -> float:
+    lc = capillary_length(p)
+    k = np.arange(band) - 0.5 * band + 0.5  # band column centres, in dx from the outer region's middle
+    d1 = (0.5 * n_out + k) * dx  # distances to the two outer plate faces
+    d2 = (0.5 * n_out - k) * dx
+    z = wall_meniscus(d1, lc, p.theta0) + wall_meniscus(d2, lc, p.theta0)
+    return float(z.mean() / mean_rise(p))
+
+
+def reservoir_bias(p: Params, lay: dict) -> float:
+    """Estimated rise of the reservoir measuring band by the two outer menisci (the exact single-wall
+    profile of each outer plate face, superposed), as a fraction of h̄."""
+    return _bias(p, lay["dx"], lay["n_out"], lay["band"])
+
+
+# -- measurement -----------------------------------------------------------------------------------
+
+
+def measure(x: np.ndarray, lay: dict) -> dict:
+    """Gap mean height, meniscus bottom and reservoir level [m] above the floor (y = 0)."""
+    from taichi_isph import observers as o
+
+    dx, L = lay["dx"], lay["length"]
+    xu = cm.unwrap_periodic(x, (0.0, None), (L, None))  # the outer region's middle at x = 0
+    half = 0.5 * lay["band"] * dx
+    level = o.liquid_height_mean(xu, -half, half, dx, 0.0)
+    gap = o.liquid_height_mean(x, lay["x_gap_lo"], lay["x_gap_hi"], dx, 0.0)
+    mid = 0.5 * (lay["x_gap_lo"] + lay["x_gap_hi"])
+    try:
+        bottom = o.interface_height(x, (mid - dx, mid + dx), dx=dx)
+    except ValueError:  # no liquid in the central columns
+        bottom = float("nan")
+    return {"level": level, "gap": gap, "bottom": bottom}
+
+
+def simulate(params: Params, outdir: Path, arch_info) -> dict:
+    from taichi_isph.simulation import Observer
+
+    sim, lay = build(params)
+    dx = lay["dx"]
+    h_ref = mean_rise(params)
+    series = {k: [] for k in ("t", "h_mean", "h_bottom", "level", "umax")}
+    level0 = measure(sim.liquid_positions(), lay)["level"]
+
+    def sample(s):
+        m = measure(s.liquid_positions(), lay)
+        series["t"].append(s.t)
+        series["h_mean"].append(m["gap"] - m["level"])
+        series["h_bottom"].append(m["bottom"] - m["level"])
+        series["level"].append(m["level"])
+        series["umax"].append(s.timestep.vmax)
+
+    every = params.t_end / params.samples
+    sim.run(params.t_end, [Observer(every, sample)], max_steps=params.max_steps or None, progress=False)
+    if series["t"][-1] < sim.t:  # the end state is always sampled
+        sample(sim)
+    x_final = sim.liquid_positions()
+    frac = params.average_fraction
+    h_mean = cm.window_mean(series["h_mean"], frac)
+    h_bottom = cm.window_mean(series["h_bottom"], frac)
+    umax = sim.timestep.vmax
+    cos_app = h_mean * params.rho * params.g * params.width / (2.0 * params.sigma)
+    metrics = {
+        "h_mean_mm": 1e3 * h_mean,
+        "h_bottom_mm": 1e3 * h_bottom,
+        "h_analytic_mm": 1e3 * h_ref,
+        "error_pct": 100.0 * (h_mean - h_ref) / h_ref,
+        "theta_apparent": math.degrees(math.acos(min(1.0, max(-1.0, cos_app)))),
+        "rise_drift": cm.window_drift(series["h_mean"], frac) / h_ref,
+        "rise_std": cm.window_std(series["h_mean"], frac) / h_ref,
+        "reservoir_drop_mm": 1e3 * (level0 - cm.window_mean(series["level"], frac)),
+        "reservoir_bias_est": reservoir_bias(params, lay),
+        "ca_spurious": params.mu * umax / params.sigma,
+        "h_mean_dx": h_mean / dx,
+        "adhesion_ratio": sim.strengths.s_sl / sim.strengths.s_ll,
+        "wetting_calibrated": float(bool(getattr(sim.strengths, "wetting_calibrated", False))),
+        "steps": sim.steps,
+        "n_particles": sim.n,
+        "t_end_s": sim.t,
+    }
+    np.savez_compressed(Path(outdir) / "final.npz", x=sim.state()["x"], kind=sim.state()["kind"])
+    xc = 0.5 * (lay["x_gap_lo"] + lay["x_gap_hi"])
+    level = cm.window_mean(series["level"], frac)
+    out = {
+        "t": cm.rounded(series["t"], 6),
+        "h_mean_mm": cm.rounded(1e3 * np.asarray(series["h_mean"]), 5),
+        "h_bottom_mm": cm.rounded(1e3 * np.asarray(series["h_bottom"]), 5),
+        "level_mm": cm.rounded(1e3 * np.asarray(series["level"]), 5),
+        "umax": cm.rounded(series["umax"], 4),
+        "x_mm": cm.rounded(1e3 * (x_final[:, 0] - xc), 5),
+        "y_mm": cm.rounded(1e3 * (x_final[:, 1] - level), 5),
+        "plates_mm": [[1e3 * (a - xc), 1e3 * (b - xc), 1e3 * (c - level), 1e3 * (d - level)]
+                      for a, b, c, d in lay["plates"]],
+        "dx_mm": 1e3 * dx,
+        "h_analytic_mm": 1e3 * h_ref,
+    }
+    return {"metrics": metrics, "series": out, "diagnostics": sim.diagnostics()}
+
+
+def reference(params: Params) -> dict:
+    h = mean_rise(params)
+    return {
+        "h_mean_mm": 1e3 * h,
+        "h_bottom_mm": 1e3 * (h - b_coefficient(params.theta0) * params.width),
+        "theta_apparent": params.theta0,
+    }
+
+
+_BASIS_CI = "issue: ≤ 5 % at ci (gap/dx = 10; the paper's own errors are +2.2, +6.1, −16 %)"
+_BASIS_PAPER = "issue: ≤ 3 % at paper (gap/dx = 20)"
+TOLERANCES = {
+    "ci": {"h_mean_mm": Tolerance("rel", 0.05, _BASIS_CI)},
+    "paper": {"h_mean_mm": Tolerance("rel", 0.03, _BASIS_PAPER)},
+}
+
+# the paper's Table 1: width [mm] → (analytical, SPH) [mm]
+PAPER_TABLE = {0.50e-3: (5.01, 5.12), 0.75e-3: (2.78, 2.95), 1.00e-3: (1.56, 1.31)}
+PAPER = {}
+for _w, (_ana, _sph) in PAPER_TABLE.items():
+    for _prof in ("smooth", "cosine"):
+        _lab = _label(_w, _prof)
+        PAPER[f"{_lab}/h_mean_mm"] = _sph
+        PAPER[f"{_lab}/h_analytic_mm"] = _ana
+        PAPER[f"{_lab}/error_pct"] = round(100.0 * (_sph - _ana) / _ana, 2)
+
+
+def figures(result: dict, outdir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    outdir = Path(outdir)
+    series = {k: v for k, v in (result.get("series") or {}).items() if v and v.get("x_mm")}
+    paths = []
+    if not series:
+        return paths
+    labels = list(series)
+    fig, axes = plt.subplots(1, len(labels), figsize=(3.0 * len(labels), 4.2), squeeze=False)
+    for ax, lab in zip(axes[0], labels, strict=True):
+        s = series[lab]
+        x, y = np.asarray(s["x_mm"], float), np.asarray(s["y_mm"], float)
+        pl = s["plates_mm"]
+        span = max(abs(pl[0][0]), abs(pl[1][1])) * 3.0
+        keep = np.abs(x) < span
+        ax.scatter(x[keep], y[keep], s=2.0, c="tab:blue", lw=0)
+        for a, b, c, d in pl:
+            ax.add_patch(Rectangle((a, c), b - a, d - c, color="0.5", zorder=0))
+        h = s["h_analytic_mm"]
+        ax.axhline(0.0, color="k", lw=0.6, ls=":")
+        ax.plot([pl[0][1], pl[1][0]], [h, h], "r--", lw=1.0, label="h̄ analytic")
+        ax.set_xlim(-span, span)
+        ax.set_aspect("equal")
+        ax.set_title(lab, fontsize=9)
+        ax.set_xlabel("x [mm]")
+    axes[0][0].set_ylabel("height above reservoir level [mm]")
+    axes[0][0].legend(fontsize=7, loc="lower left")
+    fig.tight_layout()
+    p1 = outdir / "capillary_rise_columns.png"
+    fig.savefig(p1, dpi=110)
+    plt.close(fig)
+    paths.append(p1)
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    for i, lab in enumerate(labels):
+        s = series[lab]
+        t = np.asarray(s["t"], float)
+        h = np.asarray([np.nan if v is None else v for v in s["h_mean_mm"]], float)
+        color = f"C{i}"
+        ax.plot(1e3 * t, h, color=color, label=f"{lab} (SPH)")
+        ax.axhline(s["h_analytic_mm"], color=color, ls="--", lw=0.8)
+    ax.set_xlabel("t [ms]")
+    ax.set_ylabel("mean rise h̄ [mm]")
+    ax.set_title("mean height in the gap above the reservoir level (dashed: 2σcosθ/ρgw)", fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    p2 = outdir / "capillary_rise_h_t.png"
+    fig.savefig(p2, dpi=110)
+    plt.close(fig)
+    paths.append(p2)
+    return paths
