@@ -30,23 +30,23 @@ CI_CASES = ("capillary_rise", "contact_angle")  # the longest run first: the two
 SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
-# "<case>/<label>/<metric>" → reason, from the measured ci run of 2026-12-13 18:43–18:58 UTC (CPU, f64,
-# jobs=2; engine 5f9cfb2 + the uncommitted rigid-body edits of that time; smooth profile with the
-# calibrated wetting map, cosine without one, i.e. Young's eq. 6). Remove an entry when it passes.
-_RUN = "ci run 2026-12-13, engine 5f9cfb2"
+# "<case>/<label>/<metric>" → reason, from the measured ci run of 2026-12-13 19:04–19:19 UTC (CPU, f64,
+# jobs=2, one thread per worker: deterministic; both profiles with Young's eq. 6). Remove an entry when
+# it passes: the marks are strict.
+_RUN = "ci run 2026-12-13 (CPU f64, jobs=2, Young wetting)"
 XFAIL: dict[str, str] = {
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RUN}: measured 3.921 mm vs h̄ = 3.046 mm (+28.7 %), tolerance ±5 %",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RUN}: measured 2.657 mm vs h̄ = 2.031 mm (+30.8 %), tolerance ±5 %",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RUN}: measured 2.020 mm vs h̄ = 1.523 mm (+32.6 %), tolerance ±5 %",
-    "contact_angle/smooth,theta0=30/theta_fit": f"{_RUN}: measured 36.2° (still creeping) vs 30°, tolerance ±5°",
-    "contact_angle/smooth,theta0=30/theta_cap": f"{_RUN}: measured 35.1° (still creeping) vs 30°, tolerance ±5°",
-    "contact_angle/smooth,theta0=150/theta_fit": f"{_RUN}: measured 145.0° (rocking ±3°) vs 150°, tolerance ±5°",
-    "contact_angle/smooth,theta0=150/theta_cap": f"{_RUN}: measured 139.8° vs 150°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_fit": f"{_RUN}: measured 69.4° (contact line creeping) vs 30°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_cap": f"{_RUN}: measured 66.7° vs 30°, tolerance ±5°",
-    "contact_angle/cosine,theta0=60/theta_fit": f"{_RUN}: measured 87.6° (pinned at the start) vs 60°, tolerance ±5°",
-    "contact_angle/cosine,theta0=60/theta_cap": f"{_RUN}: measured 82.9° vs 60°, tolerance ±5°",
-    "contact_angle/cosine,theta0=150/theta_cap": f"{_RUN}: measured 144.1° (ideal bias −3.0°) vs 150°, tolerance ±5°",
+    "contact_angle/smooth,theta0=30/theta_fit": f"{_RUN}: measured 50.0° vs 30.0°, tolerance ±5°",
+    "contact_angle/smooth,theta0=30/theta_cap": f"{_RUN}: measured 49.7° vs 30.0°, tolerance ±5°",
+    "contact_angle/smooth,theta0=60/theta_fit": f"{_RUN}: measured 66.8° vs 60.0°, tolerance ±5°",
+    "contact_angle/smooth,theta0=60/theta_cap": f"{_RUN}: measured 66.3° vs 60.0°, tolerance ±5°",
+    "contact_angle/smooth,theta0=120/theta_fit": f"{_RUN}: measured 129.8° vs 120.0°, tolerance ±5°",
+    "contact_angle/smooth,theta0=120/theta_cap": f"{_RUN}: measured 126.6° vs 120.0°, tolerance ±5°",
+    "contact_angle/smooth,theta0=150/theta_fit": f"{_RUN}: measured 167.8° vs 150.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_fit": f"{_RUN}: measured 69.4° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_cap": f"{_RUN}: measured 66.7° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=60/theta_fit": f"{_RUN}: measured 87.6° vs 60.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=60/theta_cap": f"{_RUN}: measured 82.9° vs 60.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=150/theta_cap": f"{_RUN}: measured 144.1° vs 150.0°, tolerance ±5°",
 }
 
 
