@@ -91,7 +91,7 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
     assert len(crossings) >= 2
 
 
-@pytest.mark.xfail(strict=True, reason="measured 48.5° (β = 0.93, tools/calibrate_wetting.py) and 49.4° (direct run) "
+@pytest.mark.xfail(strict=True, reason="measured 48.4° in this exact set-up (tools/compare_profiles.py, smooth) "
                    "with Young's β = 0.933: the spreading contact line stalls (hysteresis); tolerance 30 ± 5°")
 def test_sessile_drop_spreads_to_30_degrees(ti_cpu):
     """A half-disc (R = 20 dx) on a wall of θ0 = 30° (Young, eq. 6) spreads: circle-fit angle within 5°.
