@@ -72,7 +72,7 @@ def measure_sigma(dim: int, profile: str, rc_over_dx: float, h_over_dx: float, r
         p = drop_params(dim, R, dx, profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
         runs.append(static_drop_pressure(p, R, progress=progress))
     fit = laplace_fit([r["radius"] for r in runs], [r["p_centre"] for r in runs], dim)
-    sigma_in = runs and drop_params(dim, 1.0, dx).sigma
+    sigma_in = p.sigma  # the σ the strengths were set for (an override in kw included)
     return {"dim": dim, "profile": profile, "rc_over_dx": rc_over_dx, "h_over_dx": h_over_dx, "kappa_in": kappa,
             "sigma_in": sigma_in, "runs": runs, **fit, "sigma_ratio": fit["sigma_eff"] / sigma_in}
 

@@ -4,9 +4,9 @@
 
 The pressure limit is this project's addition: at a free surface and at a wall the symmetric pressure
 gradient leaves an uncompensated force of order p/(ρh) per unit mass, applied explicitly, so the step
-must resolve its time scale h√(ρ/p). Measured in a 2D hydrostatic tank (h = 0.2 mm, p_max = 39 Pa):
-stable at 0.125 h√(ρ/p), growing noise at 0.2 h√(ρ/p)·1.6 (Δt = 4e-4 s), blow-up at 0.57 (the gravity
-limit alone); 0.2 keeps a margin. It uses the previous step's pressure.
+must resolve its time scale h√(ρ/p). Measured in a 2D hydrostatic tank (h = 0.2 mm, p_max = 39 Pa,
+so h√(ρ/p) = 1.0 ms): stable at Δt = 0.1 and 0.25 h√(ρ/p), slowly growing noise at 0.4, blow-up at
+1.1 (the gravity limit alone); 0.2 keeps a margin. It uses the previous step's pressure.
 """
 
 import math

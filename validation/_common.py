@@ -73,3 +73,12 @@ def rounded(values, digits: int = 4) -> list:
     for v in np.asarray(values, dtype=float).reshape(-1):
         out.append(None if not math.isfinite(v) else float(f"{v:.{digits}g}"))
     return out
+
+
+def save_figure(fig, path, paths: list) -> None:
+    """Write a matplotlib figure as PNG (110 dpi), close it and append its path to ``paths``."""
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    paths.append(path)

@@ -430,10 +430,7 @@ def figures(result: dict, outdir: Path) -> list[Path]:
     axes[0][0].set_ylabel("height above reservoir level [mm]")
     axes[0][0].legend(fontsize=7, loc="lower left")
     fig.tight_layout()
-    p1 = outdir / "capillary_rise_columns.png"
-    fig.savefig(p1, dpi=110)
-    plt.close(fig)
-    paths.append(p1)
+    cm.save_figure(fig, outdir / "capillary_rise_columns.png", paths)
 
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     for i, lab in enumerate(labels):
@@ -448,8 +445,5 @@ def figures(result: dict, outdir: Path) -> list[Path]:
     ax.set_title("mean height in the gap above the reservoir level (dashed: 2σcosθ/ρgw)", fontsize=8)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    p2 = outdir / "capillary_rise_h_t.png"
-    fig.savefig(p2, dpi=110)
-    plt.close(fig)
-    paths.append(p2)
+    cm.save_figure(fig, outdir / "capillary_rise_h_t.png", paths)
     return paths

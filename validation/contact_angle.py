@@ -383,10 +383,7 @@ def figures(result: dict, outdir: Path) -> list[Path]:
         ax.legend(fontsize=7, loc="upper right", ncol=len(thetas), markerscale=2)
     axes[-1, 0].set_xlabel("x / R0")
     fig.tight_layout()
-    p1 = outdir / "contact_angle_profiles.png"
-    fig.savefig(p1, dpi=110)
-    plt.close(fig)
-    paths.append(p1)
+    cm.save_figure(fig, outdir / "contact_angle_profiles.png", paths)
 
     # Fig. 2: θ(t) for 30° and 60° (all θ0 if those are absent, e.g. at smoke)
     fig, axes = plt.subplots(1, len(profiles), figsize=(4.6 * len(profiles), 3.4), squeeze=False)
@@ -408,10 +405,7 @@ def figures(result: dict, outdir: Path) -> list[Path]:
         ax.set_title(f"contact angle vs time, profile '{pr}'", fontsize=9)
         ax.legend(fontsize=6)
     fig.tight_layout()
-    p2 = outdir / "contact_angle_theta_t.png"
-    fig.savefig(p2, dpi=110)
-    plt.close(fig)
-    paths.append(p2)
+    cm.save_figure(fig, outdir / "contact_angle_theta_t.png", paths)
 
     # summary: measured vs target angle, each method, each profile
     metrics = result.get("metrics") or {}
@@ -435,8 +429,5 @@ def figures(result: dict, outdir: Path) -> list[Path]:
     ax.set_ylabel("measured θ [deg]")
     ax.legend(fontsize=6)
     fig.tight_layout()
-    p3 = outdir / "contact_angle_summary.png"
-    fig.savefig(p3, dpi=110)
-    plt.close(fig)
-    paths.append(p3)
+    cm.save_figure(fig, outdir / "contact_angle_summary.png", paths)
     return paths
