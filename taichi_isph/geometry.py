@@ -321,6 +321,64 @@ def cap(
 
 
 # --------------------------------------------------------------------------------------------
+# a drop on a sphere (pendular liquid on a grain)
+# --------------------------------------------------------------------------------------------
+def lens_distance(R: float, Rd: float, theta_deg: float) -> float:
+    """Centre distance d of a drop sphere (radius Rd) meeting a grain sphere (radius R) at contact angle θ:
+    at the contact circle the outward normals satisfy n_grain·n_drop = cosθ, so d² = R² + Rd² − 2 R Rd cosθ."""
+    t = math.radians(_check_theta(theta_deg))
+    return math.sqrt(R * R + Rd * Rd - 2.0 * R * Rd * math.cos(t))
+
+
+def lens_volume(R: float, Rd: float, theta_deg: float) -> float:
+    """Liquid volume of a drop of sphere radius Rd on a grain of radius R at contact angle θ (3D): the drop
+    sphere minus its intersection with the grain,
+    V_int = π (R + Rd − d)² (d² + 2dRd − 3Rd² + 2dR + 6RRd − 3R²) / (12 d)."""
+    R, Rd = _check_positive("R", R), _check_positive("Rd", Rd)
+    d = lens_distance(R, Rd, theta_deg)
+    poly = d * d + 2 * d * Rd - 3 * Rd * Rd + 2 * d * R + 6 * R * Rd - 3 * R * R
+    v_int = math.pi * (R + Rd - d) ** 2 * poly / (12 * d)
+    return 4.0 / 3.0 * math.pi * Rd**3 - v_int
+
+
+def lens_on_sphere(
+    grain_centre: ArrayLike, R: float, direction: ArrayLike, volume: float, theta_deg: float, dx: float
+) -> tuple[np.ndarray, dict]:
+    """A sessile drop of ``volume`` [m³] and contact angle θ on a sphere of radius R (3D): the part of the
+    drop sphere outside the grain, on the lattice centre-aligned on ``grain_centre`` (the one of
+    :func:`spherical_shell`, so liquid and shell continue each other), placed on the side ``direction``.
+
+    Returns (points, info) with info = {Rd, d, apex (height of the drop's top above the grain surface),
+    base_half_angle (of the wetted cap seen from the grain centre) [rad]}.
+    """
+    from scipy.optimize import brentq
+
+    dx = _check_dx(dx)
+    c = _as_point("grain_centre", grain_centre, dim=3)
+    R = _check_positive("R", R)
+    volume = _check_positive("volume", volume)
+    e = np.asarray(direction, float).reshape(-1)
+    if e.size != 3 or not np.linalg.norm(e) > 0:
+        raise ValueError(f"parameter direction={direction!r} not allowed; allowed: a non-zero 3-vector")
+    e = e / np.linalg.norm(e)
+    f = lambda rd: lens_volume(R, rd, theta_deg) - volume
+    hi = R
+    while f(hi) < 0:
+        hi *= 2.0
+    Rd = brentq(f, 1e-6 * R, hi, xtol=1e-12 * R)
+    d = lens_distance(R, Rd, theta_deg)
+    cd = c + d * e
+    reach = d + Rd
+    off, pts = _centred_lattice(c, np.full(3, reach), dx)
+    r_g = np.einsum("ij,ij->i", off, off)
+    rel = pts - cd
+    inside = (np.einsum("ij,ij->i", rel, rel) < Rd * Rd) & (r_g >= R * R)
+    cos_base = (R * R + d * d - Rd * Rd) / (2.0 * R * d)
+    info = {"Rd": Rd, "d": d, "apex": d + Rd - R, "base_half_angle": math.acos(max(-1.0, min(1.0, cos_base)))}
+    return pts[inside], info
+
+
+# --------------------------------------------------------------------------------------------
 # combining sets
 # --------------------------------------------------------------------------------------------
 def remove_overlap(points: np.ndarray, others: np.ndarray, min_dist: float) -> np.ndarray:

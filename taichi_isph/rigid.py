@@ -77,7 +77,7 @@ class Grain:
 
     centre    initial centre [m]              radius   radius of the analytic surface [m]
     density   solid density ρ_s [kg/m³]       velocity initial centre velocity [m/s] (None: 0)
-    omega     initial angular velocity [rad/s]: a scalar in 2D (about z), 3 components in 3D
+    omega     initial angular velocity [rad/s]: a scalar in 2D (about z), 3 components in 3D (None: 0)
     fixed     held in place (U = ω = 0); its force and torque are still measured
     region    optional mask region(points) → bool of the shell particles to build (e.g. a wetted cap)
     """
@@ -86,7 +86,7 @@ class Grain:
     radius: float
     density: float
     velocity: Sequence[float] | None = None
-    omega: float | Sequence[float] = 0.0
+    omega: float | Sequence[float] | None = None
     fixed: bool = False
     region: Callable[[np.ndarray], np.ndarray] | None = None
 
@@ -101,7 +101,7 @@ class Grain:
         if self.velocity is not None and np.asarray(self.velocity).reshape(-1).size != c.size:
             raise ValueError(f"parameter velocity={self.velocity!r} not allowed; allowed: {c.size} components")
         n_rot = 1 if c.size == 2 else 3
-        if np.asarray(self.omega, float).reshape(-1).size != n_rot:
+        if self.omega is not None and np.asarray(self.omega, float).reshape(-1).size != n_rot:
             raise ValueError(f"parameter omega={self.omega!r} not allowed; allowed: {n_rot} component(s) in "
                              f"{c.size}D")
 
@@ -259,7 +259,8 @@ class RigidBodies:
         centres = np.array([np.asarray(g.centre, float) for g in self.grains])
         vel = np.array([np.zeros(d) if g.velocity is None or g.fixed else np.asarray(g.velocity, float)
                         for g in self.grains])
-        omg = np.array([np.zeros(n_rot) if g.fixed else np.asarray(g.omega, float).reshape(-1) for g in self.grains])
+        omg = np.array([np.zeros(n_rot) if g.fixed or g.omega is None else np.asarray(g.omega, float).reshape(-1)
+                        for g in self.grains])
         self.n_members = int(members.size)
         cap = max(self.n_members, 1)
         vec, rot = ti.types.vector(d, float), ti.types.vector(n_rot, float)
@@ -311,10 +312,7 @@ class RigidBodies:
         self.inertia.from_numpy(np.array([g.inertia for g in self.grains]))
         self.radius.from_numpy(np.array([g.radius for g in self.grains]))
         self.fixed.from_numpy(np.array([int(g.fixed) for g in self.grains], np.int32))
-        self.k_pair.from_numpy(self._pair_k)
-        self.g_pair.from_numpy(self._pair_g)
-        self.k_plane.from_numpy(self._plane_k)
-        self.g_plane.from_numpy(self._plane_g)
+        self._upload_contacts()
         if self.planes:
             self.plane_point.from_numpy(np.array([p for p, _ in self.planes]))
             self.plane_normal.from_numpy(np.array([n for _, n in self.planes]))
@@ -339,10 +337,64 @@ class RigidBodies:
         if fixed:
             self.u[index] = [0.0] * self.dim
             self.omega[index] = [0.0] * self.n_rot
+        self._upload_contacts()
+
+    def _upload_contacts(self) -> None:
         self.k_pair.from_numpy(self._pair_k)
         self.g_pair.from_numpy(self._pair_g)
         self.k_plane.from_numpy(self._plane_k)
         self.g_plane.from_numpy(self._plane_g)
+
+    # -- checkpoints ------------------------------------------------------------------------------
+    _STATE = ("x_cm", "u", "omega", "theta", "quat", "a_prev", "a_filt", "alpha_filt", "fixed", "r0", "members")
+
+    def checkpoint_arrays(self) -> dict[str, np.ndarray]:
+        """The grains' dynamic state (centres, velocities, orientations, filters, held flags, body-frame
+        offsets) as ``grain_*`` arrays for :meth:`Simulation.save_checkpoint`."""
+        if self.sim is None:
+            raise RuntimeError("checkpoint_arrays before attach; pass bodies= to Simulation")
+        return {f"grain_{k}": getattr(self, k).to_numpy() for k in self._STATE}
+
+    def restore(self, arrays) -> None:
+        """Set the state saved by :meth:`checkpoint_arrays` (same grains, same particles) and place the body
+        particles accordingly; called by :meth:`Simulation.from_checkpoint`."""
+        if self.sim is None:
+            raise RuntimeError("restore before attach; pass bodies= to Simulation")
+        missing = [k for k in self._STATE if f"grain_{k}" not in arrays]
+        if missing:
+            raise ValueError(f"checkpoint lacks grain arrays {missing}; allowed: one written with these grains")
+        nb = np.asarray(arrays["grain_x_cm"]).shape[0]
+        if nb != self.n_bodies or not np.array_equal(arrays["grain_members"], self.members.to_numpy()):
+            raise ValueError(f"checkpoint holds {nb} grains with other body particles; allowed: the "
+                             f"{self.n_bodies} grains of the original run, built the same way")
+        for k in self._STATE:
+            getattr(self, k).from_numpy(np.asarray(arrays[f"grain_{k}"]))
+        fixed = np.asarray(arrays["grain_fixed"]).astype(bool)
+        self.grains = [dataclasses.replace(g, fixed=bool(f)) for g, f in zip(self.grains, fixed, strict=True)]
+        self._pair_k, self._pair_g, self._plane_k, self._plane_g, self.contact_time = self._contact_coefficients()
+        self._upload_contacts()
+        if self.n_members:
+            self._place(1.0, 0)
+
+    def set_velocity(self, index: int, velocity: Sequence[float], omega: float | Sequence[float] | None = None) -> None:
+        """Give grain ``index`` the centre velocity ``velocity`` [m/s] (and spin ``omega``), releasing it if
+        held, e.g. to launch it once the liquid around it has relaxed. Its particles get the rigid velocity
+        at once (no-slip in the next step)."""
+        if not 0 <= index < self.n_bodies:
+            raise ValueError(f"grain index={index} not allowed; allowed: 0 <= index < {self.n_bodies}")
+        u = np.asarray(velocity, float).reshape(-1)
+        if u.size != self.dim or not np.all(np.isfinite(u)):
+            raise ValueError(f"parameter velocity={velocity!r} not allowed; allowed: {self.dim} finite components")
+        if self.sim is None:
+            raise RuntimeError("set_velocity before attach; pass bodies= to Simulation first")
+        if self.grains[index].fixed:
+            self.set_fixed(index, False)
+        self.u[index] = u.tolist()
+        if omega is not None:
+            self.omega[index] = np.asarray(omega, float).reshape(self.n_rot).tolist()
+        self.a_prev[index] = [0.0] * self.dim
+        if self.n_members:
+            self._place(1.0, 0)
 
     # -- small vector helpers (dimension-generic) -------------------------------------------------
     @ti.func

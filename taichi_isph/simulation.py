@@ -141,19 +141,32 @@ class Simulation:
 
         s = self.state()
         arrays = {k: s[k] for k in ("x", "v", "p", "kind", "body")}
+        if self.bodies is not None:
+            arrays.update(self.bodies.checkpoint_arrays())
         meta = {"t": self.t, "steps": self.steps, "dt": self.dt,
                 "params": json.loads(json.dumps(self.params.to_dict(), default=_json_default))}
         save_checkpoint(path, arrays, meta)
 
     @classmethod
-    def from_checkpoint(cls, path, **param_changes) -> "Simulation":
+    def from_checkpoint(cls, path, bodies=None, **param_changes) -> "Simulation":
+        """Resume from :meth:`save_checkpoint`. A checkpoint with rigid grains needs ``bodies``: a
+        RigidBodies built as for the original run (its grains' state is then taken from the file)."""
         from .io import load_checkpoint
 
         arrays, meta = load_checkpoint(path)
         pd = meta["params"]
         pd["dt_max"] = math.inf if pd.get("dt_max") in (None, "inf") else pd["dt_max"]
         params = SimParams.from_dict(pd).replace(**param_changes)
-        sim = cls(params, arrays["x"], arrays["kind"], v=arrays["v"], body=arrays["body"], p=arrays["p"])
+        has_grains = "grain_x_cm" in arrays
+        if has_grains and bodies is None:
+            raise ValueError(f"checkpoint {path} holds {len(arrays['grain_x_cm'])} rigid grains; allowed: "
+                             f"pass bodies= a RigidBodies built as for the original run")
+        if bodies is not None and not has_grains:
+            raise ValueError(f"checkpoint {path} holds no rigid grains; allowed: bodies=None")
+        sim = cls(params, arrays["x"], arrays["kind"], v=arrays["v"], body=arrays["body"], p=arrays["p"],
+                  bodies=bodies)
+        if bodies is not None:
+            bodies.restore(arrays)
         sim.t, sim.steps, sim.dt = meta["t"], meta["steps"], meta["dt"]
         return sim
 

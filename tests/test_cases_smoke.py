@@ -82,10 +82,13 @@ def test_smoke_tier_runs(case, smoke):
     for v in data["variants"]:
         assert v["ok"], f"{case}/smoke/{v['label']} failed: {v['error_message']}\n{v['traceback']}"
     assert data["metrics"], "no metric reported"
+    events = set(getattr(registry.load(registry.discover()[case]), "EVENT_METRICS", ()))
     bad = {}
     for name, m in data["metrics"].items():
         assert METRIC_KEYS <= set(m), f"{name}: missing keys {METRIC_KEYS - set(m)}"
         x = m["measured"]
+        if m.get("metric", name) in events and (x is None or (isinstance(x, float) and math.isnan(x))):
+            continue  # an event (e.g. a rupture) the smoke run does not reach
         if not (isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)):
             bad[name] = x
     assert not bad, f"non-finite or missing measurements: {bad}"

@@ -219,3 +219,22 @@ def test_remove_overlap():
     dropped = pts.shape[0] - kept.shape[0]
     assert dropped == np.sum(cKDTree(disc).query(pts)[0] < 0.15) and dropped > 0
     assert g.remove_overlap(pts, np.empty((0, 2)), 0.15).shape == pts.shape
+
+
+def test_lens_on_sphere_volume_and_contact_angle():
+    R, V = 25e-6, 1072e-18
+    for theta in (30.0, 60.0, 90.0, 120.0):
+        x, info = g.lens_on_sphere((0, 0, 0), R, (-1, 0, 0), V, theta, 0.5e-6)
+        assert abs(g.lens_volume(R, info["Rd"], theta) - V) <= 1e-9 * V
+        assert abs(len(x) * 0.5e-6**3 / V - 1.0) < 0.03  # lattice filling of the analytic lens
+        assert np.all(np.linalg.norm(x, axis=1) >= R) and np.all(x[:, 0] < 0)
+        # at the contact circle the outward normals of grain and drop meet at θ (physics.md §8)
+        d, Rd = info["d"], info["Rd"]
+        a = info["base_half_angle"]
+        p = R * np.array([-math.cos(a), math.sin(a), 0.0])
+        n_g, n_d = p / R, (p - np.array([-d, 0.0, 0.0])) / Rd
+        assert abs(math.degrees(math.acos(n_g @ n_d)) - theta) < 1e-6
+    # a drop on a huge grain is a flat spherical cap
+    Rd = 5e-6
+    big = 1.0
+    assert abs(g.lens_volume(big, Rd, 90.0) / (2.0 / 3.0 * math.pi * Rd**3) - 1.0) < 1e-4

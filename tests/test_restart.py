@@ -37,3 +37,44 @@ def test_run_writes_pvd_series_and_checkpoint(ti_cpu, tmp_path):
     assert (tmp_path / "particles.pvd").exists() and len(list(tmp_path.glob("particles_*.vtu"))) >= 3
     assert (tmp_path / "checkpoint.npz").exists()
     assert len(seen) >= 5 and seen[0] == 0.0
+
+
+def _grain_tank():
+    from taichi_isph import scenarios as sc
+
+    return sc.immersed_grain(2.0 * 1000.0, radius_dx=5, width_dx=24, depth_dx=22, dx=1e-4, mu=1e-3)
+
+
+def test_restart_with_a_free_grain_reproduces_uninterrupted_run(ti_cpu, tmp_path):
+
+    ref = _grain_tank()
+    for _ in range(30):
+        ref.step()
+    a = _grain_tank()
+    for _ in range(15):
+        a.step()
+    a.save_checkpoint(tmp_path / "g.npz")
+    fresh = _grain_tank()  # the same set-up: its RigidBodies (unattached copy) is what a user rebuilds
+    bodies = type(fresh.bodies)(fresh.bodies.grains)
+    b = Simulation.from_checkpoint(tmp_path / "g.npz", bodies=bodies)
+    for _ in range(15):
+        b.step()
+    gr, gb = ref.bodies.state(), b.bodies.state()
+    assert np.abs(gr["u"]).max() > 0  # the grain did move
+    for key in ("x", "u", "omega"):
+        scale = max(np.abs(gr[key]).max(), 1e-30)
+        assert np.abs(gb[key] - gr[key]).max() <= 1e-10 * scale, key
+    sr, sb = ref.state(), b.state()
+    for key in ("x", "v", "p"):
+        scale = np.abs(sr[key]).max()
+        assert np.abs(sb[key] - sr[key]).max() <= 1e-10 * scale, key
+
+
+def test_grain_checkpoint_without_bodies_is_refused(ti_cpu, tmp_path):
+    import pytest
+
+    a = _grain_tank()
+    a.step()
+    a.save_checkpoint(tmp_path / "g.npz")
+    with pytest.raises(ValueError, match="rigid grains"):
+        Simulation.from_checkpoint(tmp_path / "g.npz")

@@ -204,6 +204,8 @@ def test_results_json_has_every_required_key(ci_results):
     h = data["metrics"]["angle_deg=60/max_height"]
     assert h["pass"] is False and h["error"] == pytest.approx(h["measured"] - h["expected"])  # abs
     assert data["metrics"]["angle_deg=30/steps"]["pass"] is None  # reported only
+    ratio = data["metrics"]["combined/range_ratio"]  # the cross-variant hook (protocol: combine)
+    assert ratio["pass"] is True and ratio["expected"] == 1.0 and ratio["variant"] == "combined"
     assert data["passed"] is False  # max_height fails on purpose
     # each worker initialised Taichi itself and wrote its own folder
     for v in data["variants"]:

@@ -120,6 +120,7 @@ TOLERANCES = {
         "max_height": Tolerance(
             "abs", 1e-9, "deliberately below Euler's O(Δt) apex error: must fail (red path)"
         ),
+        "combined/range_ratio": Tolerance("abs", 2e-3, "R(30°)/R(60°) = sin 60°/sin 120° = 1, Euler error each"),
     },
     "paper": {
         "range": Tolerance("rel", 1e-4, f"{_EULER} ≤ 4.9e-6 at Δt = 1e-5 s"),
@@ -132,6 +133,14 @@ PAPER = {
     "angle_deg=30/range": 35.31,
     "angle_deg=60/range": 35.31,
 }
+
+
+def combine(measured: dict) -> tuple[dict, dict]:
+    """Across the ci variants: R(30°)/R(60°), exactly 1 (complementary angles)."""
+    a, b = measured.get("angle_deg=30", {}), measured.get("angle_deg=60", {})
+    if "range" not in a or "range" not in b:
+        return {}, {}
+    return {"range_ratio": a["range"] / b["range"]}, {"range_ratio": 1.0}
 
 
 def figures(result: dict, outdir: Path) -> list[Path]:

@@ -18,6 +18,11 @@ A case is one module ``validation/<name>.py`` (or any module registered through
 ``TOLERANCES``  {tier: {metric: Tolerance}}; a metric without a tolerance is reported only. A key
                 ``"<label>/<metric>"`` applies to one variant only and wins over the plain ``"<metric>"``
 ``PAPER``       optional {metric or "<label>/<metric>": the paper's own value}, for the report
+``combine``     optional ``combine({label: measured metrics}) -> (measured, expected)``: metrics across the
+                variants of a tier (e.g. a convergence check between two resolutions), judged by the
+                tolerances ``"combined/<metric>"`` and reported as ``combined/<metric>``
+``EVENT_METRICS`` optional set of metric names that are NaN when their event did not happen in the run
+                (e.g. the time of a rupture that a short smoke run never reaches)
 ``figures``     optional ``figures(result: dict, outdir: Path) -> list[Path]``: PNGs from a results dict
                 (the ``results/<case>/<tier>.json`` content; series per variant in ``result["series"]``)
 ==============  =====================================================================================
@@ -39,6 +44,7 @@ from typing import Any
 TIER_NAMES: tuple[str, ...] = ("smoke", "ci", "paper")
 TOLERANCE_KINDS: tuple[str, ...] = ("abs", "rel")
 DEFAULT_LABEL = "default"
+COMBINED_LABEL = "combined"  # the label of the cross-variant metrics of ``combine``
 LABEL_KEY = "label"
 _REQUIRED = ("NAME", "REFERENCE", "ASSUMPTIONS", "Params", "TIERS", "simulate", "reference", "TOLERANCES")
 

@@ -583,6 +583,15 @@ def collect(
                 "extra": res.get("extra", {}),
             }
         )
+    combine = getattr(module, "combine", None)
+    if callable(combine) and len(runs) > 1 and all(res["ok"] for res in run_results):
+        measured, expected = combine({run.label: res.get("measured", {}) for run, res in zip(runs, run_results,
+                                                                                            strict=True)})
+        label = protocol.COMBINED_LABEL
+        for name in measured:
+            m = protocol.compare_one(measured[name], expected.get(name), tolerances.get(f"{label}/{name}"),
+                                     paper.get(f"{label}/{name}"))
+            metrics[f"{label}/{name}"] = {**m.to_dict(), "variant": label, "metric": name}
     judged_pass = [m["pass"] for m in metrics.values() if m["pass"] is not None]
     passed = all(v["ok"] for v in variants) and all(judged_pass)
     data = {
