@@ -60,6 +60,10 @@ ASSUMPTIONS = [
     "from the exact single-wall meniscus profile superposed for both faces); initial depth depth_dx "
     "particles, with a floor wall of wall_layers layers. The liquid starts flat at the reservoir level "
     "in the gap too (no initial rise, nothing placed near the answer).",
+    "Single-wall angle: theta_outer_meniscus fits the exact meniscus profile of one vertical wall to the "
+    "liquid surface over the 30 columns next to each plate's outer face (final state), so that the run "
+    "measures the wall's macroscopic angle beside the mean rise (a force balance in a gap of gap_dx "
+    "particles, which is narrower than 2 r_c at ci).",
     "Heights: h_mean = liquid_height_mean over the gap (particle count × dx² / w) minus the same over "
     "the reservoir band; h_bottom = interface_height of the two central gap columns minus the "
     "reservoir level. Each is the mean over the last average_fraction (25 %) of the run.",
@@ -306,6 +310,37 @@ def measure(x: np.ndarray, lay: dict) -> dict:
     return {"level": level, "gap": gap, "bottom": bottom}
 
 
+def outer_meniscus_angle(x: np.ndarray, lay: dict, p: Params, level: float, columns: int = 30) -> float:
+    """θ of the single-wall menisci on the plates' outer faces: the contact angle whose exact meniscus profile
+    (:func:`wall_meniscus`) fits the liquid column tops z(d) over the first ``columns`` columns next to each
+    face, at most half the outer region (least squares, both faces averaged). A macroscopic angle on one
+    wall, measured in the same run as the rise."""
+    from scipy.optimize import minimize_scalar
+
+    from taichi_isph import observers as o
+
+    dx, lc = lay["dx"], capillary_length(p)
+    columns = min(columns, lay["n_out"] // 2)  # up to the middle of the outer region
+    faces = ((lay["x_gap_lo"] - lay["plate"] * dx, -1.0), (lay["x_gap_hi"] + lay["plate"] * dx, 1.0))
+    angles = []
+    for face, side in faces:
+        d, z = [], []
+        for k in range(columns):
+            a, b = sorted((face + side * k * dx, face + side * (k + 1) * dx))
+            try:
+                z.append(o.interface_height(x, (a, b), dx=dx) - level)
+            except ValueError:  # an empty column
+                continue
+            d.append((k + 0.5) * dx)
+        d, z = np.asarray(d), np.asarray(z)
+        if d.size < 3:
+            return float("nan")
+        res = minimize_scalar(lambda th, d=d, z=z: float(np.sum((wall_meniscus(d, lc, th) - z) ** 2)),
+                              bounds=(1.0, 89.0), method="bounded")
+        angles.append(res.x)
+    return float(np.mean(angles))
+
+
 def simulate(params: Params, outdir: Path, arch_info) -> dict:
     from taichi_isph.simulation import Observer
 
@@ -333,12 +368,14 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     h_bottom = cm.window_mean(series["h_bottom"], frac)
     umax = sim.timestep.vmax
     cos_app = h_mean * params.rho * params.g * params.width / (2.0 * params.sigma)
+    level_end = cm.window_mean(series["level"], frac)
     metrics = {
         "h_mean_mm": 1e3 * h_mean,
         "h_bottom_mm": 1e3 * h_bottom,
         "h_analytic_mm": 1e3 * h_ref,
         "error_pct": 100.0 * (h_mean - h_ref) / h_ref,
         "theta_apparent": math.degrees(math.acos(min(1.0, max(-1.0, cos_app)))),
+        "theta_outer_meniscus": outer_meniscus_angle(x_final, lay, params, level_end),
         "rise_drift": cm.window_drift(series["h_mean"], frac) / h_ref,
         "rise_std": cm.window_std(series["h_mean"], frac) / h_ref,
         "reservoir_drop_mm": 1e3 * (level0 - cm.window_mean(series["level"], frac)),
@@ -376,14 +413,18 @@ def reference(params: Params) -> dict:
         "h_mean_mm": 1e3 * h,
         "h_bottom_mm": 1e3 * (h - b_coefficient(params.theta0) * params.width),
         "theta_apparent": params.theta0,
+        "theta_outer_meniscus": params.theta0,
     }
 
 
 _BASIS_CI = "issue: ≤ 5 % at ci (gap/dx = 10; the paper's own errors are +2.2, +6.1, −16 %)"
 _BASIS_PAPER = "issue: ≤ 3 % at paper (gap/dx = 20)"
+_BASIS_WALL = ("θ0 on one wall, read from the exact single-wall meniscus (de Gennes et al. §1.2) on the plates' "
+               "outer faces; ±5° as for the sessile drops (contact-angle case)")
 TOLERANCES = {
-    "ci": {"h_mean_mm": Tolerance("rel", 0.05, _BASIS_CI)},
-    "paper": {"h_mean_mm": Tolerance("rel", 0.03, _BASIS_PAPER)},
+    "ci": {"h_mean_mm": Tolerance("rel", 0.05, _BASIS_CI), "theta_outer_meniscus": Tolerance("abs", 5.0, _BASIS_WALL)},
+    "paper": {"h_mean_mm": Tolerance("rel", 0.03, _BASIS_PAPER),
+              "theta_outer_meniscus": Tolerance("abs", 5.0, _BASIS_WALL)},
 }
 
 # the paper's Table 1: width [mm] → (analytical, SPH) [mm]
