@@ -117,11 +117,11 @@ def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: flo
     """β = s_sl/s_ll for a contact angle θ: Young's eq. 6 (default), or with mode="calibrated" the measured
     map of the *apparent* sessile-drop angle θ(β) (monotone interpolation in cos θ, tools/calibrate_wetting.py).
 
-    Young is the default because the force balance agrees with it: the 2D capillary rise (h̄ is exact
-    for the adhesion tension σ cos θ) comes within ≈ 5 % with Young's β, and 30 % too high with the
-    map's. The sessile-drop angles of the map are raised by contact-angle hysteresis (spreading drops
-    stall: β = 0.93 reads 48.5° advancing; a 150° cap recedes to 142°), so the map describes the
-    apparent advancing angle, not the adhesion."""
+    Young is the default (the paper's relation). Measured with it (README, wetting note): a 30° wall
+    reads 45–49° in equilibrium on one wall (sessile drops of any size, single-wall menisci), set by the
+    pairwise term of the wall-pressure extrapolation, while the capillary rise in a gap narrower than
+    2 r_c comes within ≈ 2 % of 2σcos30°/(ρgw). The map is measured on sessile drops, so validating
+    sessile drops with it would be circular; with it the narrow-gap rise is 30 % high."""
     pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
     if mode == "young" or not pts:
         return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False

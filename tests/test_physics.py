@@ -92,7 +92,8 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
 
 
 @pytest.mark.xfail(strict=True, reason="measured 48.4° in this exact set-up (tools/compare_profiles.py, smooth) "
-                   "with Young's β = 0.933: the spreading contact line stalls (hysteresis); tolerance 30 ± 5°")
+                   "with Young's β = 0.933: the drop spreads to 36° and retracts to the model's equilibrium (the same "
+                   "wall's single-wall meniscus reads 45.3°; README, wetting note); tolerance 30 ± 5°")
 def test_sessile_drop_spreads_to_30_degrees(ti_cpu):
     """A half-disc (R = 20 dx) on a wall of θ0 = 30° (Young, eq. 6) spreads: circle-fit angle within 5°.
 

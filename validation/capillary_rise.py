@@ -49,7 +49,8 @@ ASSUMPTIONS = [
     "not a measured FC-40 value): ≤ 45° so that a 1° error in θ moves h̄ by only tan θ · 1° = 1.0 %.",
     "Adhesion: Young's eq. 6 (the paper's, and the engine default wetting='young'). With the apparent-angle "
     "map of sessile drops (wetting='calibrated', β = 1.093 at 30°) the rise came out +29 to +33 % (measured "
-    "2026-12-13): the map absorbs the drops' contact-angle hysteresis, while h̄ measures the adhesion tension.",
+    "2026-12-13). Neither is a consistent single-wall angle: with Young the outer menisci read 45° while the "
+    "10-dx gap rises as if 30° (README, wetting note); theta_outer_meniscus reports it.",
     "Resolution: dx = w / gap_dx with gap_dx = 10 at ci, 20 at paper (the same particle count across "
     "every gap); smoke: gap_dx = 6 and a few steps (checks only that it runs).",
     "Plates: thickness = wall_layers(params) layers (≥ r_c and ≥ 2h, physics.md §3), bottom edge "

@@ -62,7 +62,7 @@ ASSUMPTIONS = [
     "t_cap at R0 = 20 dx).",
     "Adhesion: Young's eq. 6 (the paper's, and the engine default wetting='young'), s_sl = s_ll (1 + cos θ0)/2. "
     "The engine's measured apparent-angle map (wetting='calibrated', tools/calibrate_wetting.py) is not used: "
-    "the capillary rise showed that it overstates the adhesion by 30 % (it absorbs contact-angle hysteresis). "
+    "it was measured on these very drops, so judging them by it would be circular (README, wetting note). "
     "`--set wetting=calibrated` runs it.",
     "Both pairwise profiles at ci and paper: the engine default 'smooth' (r_c = 6 dx, h = 2 dx) and "
     "the paper's 'cosine' (eq. 3; r_c = 4 dx, h = 1.5 dx), each with its own σ calibration; "
