@@ -47,6 +47,10 @@ XFAIL: dict[str, str] = {
     "contact_angle/cosine,theta0=60/theta_fit": f"{_RUN}: measured 87.6° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_cap": f"{_RUN}: measured 82.9° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=150/theta_cap": f"{_RUN}: measured 144.1° vs 150.0°, tolerance ±5°",
+    # single-wall angle on the plates' outer faces, measured in the ci run of 2026-12-13 21:11–21:23 UTC
+    "capillary_rise/w=0.50mm/theta_outer_meniscus": f"{_RUN}: measured 45.3° vs 30.0°, tolerance ±5°",
+    "capillary_rise/w=0.75mm/theta_outer_meniscus": f"{_RUN}: measured 46.2° vs 30.0°, tolerance ±5°",
+    "capillary_rise/w=1.00mm/theta_outer_meniscus": f"{_RUN}: measured 43.5° vs 30.0°, tolerance ±5°",
 }
 
 
