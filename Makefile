@@ -6,7 +6,7 @@ TIER   ?= ci
 ARCH   ?= cpu
 JOBS   ?= 2
 
-.PHONY: venv test test-fast lint bench bench-peers reproduce report calibrate profiles clean
+.PHONY: venv test test-fast lint bench bench-quick bench-peers bench-peers-quick bench-pysph reproduce report calibrate profiles clean
 
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,6 +15,19 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 venv: $(VENV)/.installed
+
+# the bench extra (SPlisHSPlasH's pysplishsplash wheel, cp311 Linux) on top of the test extra
+$(VENV)/.bench-installed: $(VENV)/.installed pyproject.toml
+	$(PY) -m pip install -q -e '.[test,bench]'
+	touch $@
+
+# PySPH 1.0b2 builds from source (~3 min on 2 cores); best effort: bench/peers.py prints why where it is missing
+$(VENV)/.pysph-installed: $(VENV)/.installed
+	$(PY) -m pip install -q cython numpy setuptools mako cyarray compyle wheel \
+	  && $(PY) -m pip install -q --no-build-isolation --no-binary pysph pysph==1.0b2 \
+	  && touch $@ || echo "PySPH did not build: bench-peers runs without it"
+
+bench-pysph: $(VENV)/.pysph-installed
 
 test: venv            ## unit tests + smoke tier + ci-tier validation (CPU)
 	$(PY) -m pytest -q
@@ -27,6 +40,15 @@ lint: venv
 
 bench: venv           ## engine throughput table -> bench/results.json
 	$(PY) bench/engine.py
+
+bench-quick: venv     ## the smallest sizes only (development)
+	$(PY) bench/engine.py --quick --json /tmp/taichi-isph-bench-quick.json
+
+bench-peers: $(VENV)/.bench-installed $(VENV)/.pysph-installed  ## ours vs SPlisHSPlasH / PySPH -> bench/peers.json
+	$(PY) bench/peers.py
+
+bench-peers-quick: $(VENV)/.bench-installed
+	$(PY) bench/peers.py --quick --no-pysph --json /tmp/taichi-isph-peers-quick.json
 
 calibrate: venv       ## re-measure the sigma calibration factors (Laplace slope)
 	$(PY) tools/calibrate_sigma.py

@@ -5,7 +5,9 @@ defaults: profile "smooth", r_c = 6 dx, h = 2 dx; dx = 1e-5 m, σ = 0.072 N/m) i
 run (Taichi compiles on the first call) and then K timed steps, K chosen from the first timed step so that a
 size runs for ≥ ``--target-seconds`` (and ≥ 5 steps). Each row also reports the neighbour counts, the CG
 iterations, the memory of every Taichi field of the Simulation per particle and, as a yardstick, the time of a
-NumPy copy of that many bytes (the step time in units of "copies of the whole state").
+NumPy copy of that many bytes (the step time in units of "copies of the whole state"), the time and achieved
+bandwidth of one CG matrix–vector product against a NumPy copy moving as many bytes (and a 256 MB one), and,
+below the table, the least-squares exponent of the cost per step against N over the 3D sizes that ran.
 
     python bench/engine.py [--quick] [--arch cpu|gpu] [--precision f32|f64] [--threads N]
                            [--sizes 2d:1e4 3d:1e5 ...] [--json bench/results.json] [--budget 600] [--profile]
@@ -31,7 +33,7 @@ from taichi_isph.io import atomic_write_json
 ROOT = Path(__file__).resolve().parents[1]
 DX = 1.0e-5
 SIGMA = 0.072
-FULL_SIZES = [(2, 10_000), (2, 100_000), (3, 10_000), (3, 100_000), (3, 1_000_000)]
+FULL_SIZES = [(2, 10_000), (2, 100_000), (3, 10_000), (3, 30_000), (3, 100_000), (3, 1_000_000)]
 QUICK_SIZES = [(2, 10_000), (3, 10_000)]
 MEMORY_HEADROOM = 0.7  # use at most this fraction of MemAvailable
 PROBE_ABOVE = 200_000  # a first size of a dimension above this N gets its memory estimated by a probe
@@ -174,8 +176,15 @@ def make_case(dim: int, target: float):
     return params, x, radius
 
 
+COPY_CHUNK = 1 << 30  # larger copies are timed on 1 GiB and scaled linearly (DRAM speed is reached far below)
+
+
 def copy_time(nbytes: int, repeats: int = 5) -> float:
-    """Best-of-``repeats`` wall time of ``np.copyto`` between two preallocated, touched arrays."""
+    """Best-of-``repeats`` wall time of ``np.copyto`` between two preallocated, touched arrays; above
+    COPY_CHUNK the time of a COPY_CHUNK copy × nbytes / COPY_CHUNK (so that 3D 1e6, 9 GiB of fields, does not
+    need 18 GiB for the yardstick)."""
+    if nbytes > COPY_CHUNK:
+        return copy_time(COPY_CHUNK, repeats) * nbytes / COPY_CHUNK
     src = np.ones(nbytes, dtype=np.uint8)
     dst = np.zeros(nbytes, dtype=np.uint8)
     np.copyto(dst, src)  # page in dst
@@ -279,6 +288,7 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
         field_bytes_by_name=per_field)
     if args.profile:
         row["kernel_profile"] = kernel_profile()
+    row.update(matvec_time(sim, n, args))
     del sim, nn, nnk
     ti.reset()  # free the Taichi fields before the copy arrays are allocated
 
@@ -286,7 +296,53 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
     row["state_bytes"] = state
     row["copy_s"] = copy_time(state)
     row["step_over_copy"] = (wall / k) / row["copy_s"]
+    # the matvec's traffic against a copy that moves as many bytes (reads half, writes half), same run
+    half = max(row["matvec_bytes"] // 2, 1)
+    row["matvec_copy_s"] = copy_time(half)
+    row["copy_bandwidth_gbs"] = 2 * half / row["matvec_copy_s"] / 1e9
+    row["matvec_over_copy_bandwidth"] = row["matvec_bandwidth_gbs"] / row["copy_bandwidth_gbs"]
+    # below ~100 MB the copy runs from the last-level cache: also against a DRAM-sized copy (256 MB)
+    big = 256 * 2**20
+    row["dram_copy_bandwidth_gbs"] = 2 * big / copy_time(big, repeats=3) / 1e9
+    row["matvec_over_dram_copy_bandwidth"] = row["matvec_bandwidth_gbs"] / row["dram_copy_bandwidth_gbs"]
     return row
+
+
+def matvec_bytes(sim, n: int, fsize: int) -> int:
+    """Compulsory memory traffic of one ``PressureProjection._cg_matvec`` (d ← z + βd, then q = A d with the
+    stored B_ij): per solved row solved_i (int32), z_i, d_i read and written, diag_i, nn_kernel_i (int32), q_i
+    written; per kernel neighbour nbr_ik (int32) and B_ik. The gathers d_j and solved_j are counted as cache
+    hits (each d_j is read once in the stream above); write-allocate reads are not counted."""
+    nnk = sim.neighbours.nn_kernel.to_numpy()[:n]
+    solved = sim.pressure.solved.to_numpy()[:n].astype(bool)
+    rows = int(solved.sum())
+    return int(rows * (4 + 4 + 5 * fsize) + int(nnk[solved].sum()) * (4 + fsize))
+
+
+def matvec_time(sim, n: int, args, seconds: float = 0.5) -> dict:
+    """Wall time of one CG matrix–vector product (``_cg_matvec``, one kernel launch returning d·q, so with its
+    host sync as in the solver), best of batches, after the timed steps (d and q are overwritten; the state
+    is not used afterwards) and its achieved bandwidth from :func:`matvec_bytes`."""
+    import taichi as ti
+
+    pr = sim.pressure
+    fsize = 8 if args.precision == "f64" else 4
+    nbytes = matvec_bytes(sim, n, fsize)
+    pr._cg_matvec(n, 0.0)
+    ti.sync()
+    t0 = time.perf_counter()
+    pr._cg_matvec(n, 0.0)
+    one = time.perf_counter() - t0
+    reps = max(3, min(200, int(seconds / max(one, 1e-9) / 3)))
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(reps):
+            pr._cg_matvec(n, 0.0)
+        ti.sync()
+        best = min(best, (time.perf_counter() - t0) / reps)
+    return {"matvec_s": best, "matvec_bytes": nbytes, "matvec_bandwidth_gbs": nbytes / best / 1e9,
+            "matvec_reps": reps}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -323,9 +379,9 @@ def plan(args, dim: int, target: float, done: list[dict], bpp_cache: dict, remai
         bpp_cache[dim] = probe_bytes_per_particle(args, dim)
     state = bpp_cache[dim] * target
     # taichi fields + the ball construction (≈ 3 float64 arrays of the bounding lattice), then, after
-    # ti.reset, the two copy arrays: the peak is the larger of the two phases
+    # ti.reset, the two copy arrays (each at most COPY_CHUNK): the peak is the larger of the two phases
     lattice = 3 * 8 * dim * target * (2.0**dim / (math.pi if dim == 2 else 4.0 * math.pi / 3.0))
-    peak = max(state + lattice, 2 * state)
+    peak = max(state + lattice, 2 * min(state, COPY_CHUNK))
     avail = mem_available()
     if args.arch == "cpu" and avail is not None and peak > MEMORY_HEADROOM * avail:
         return (f"needs ~{peak / 2**30:.1f} GiB (fields {state / 2**30:.1f} GiB at "
@@ -351,8 +407,26 @@ COLUMNS = [  # header, key, format
     ("nn", "nn_mean", "{:>6.1f}"), ("nn_k", "nn_kernel_mean", "{:>6.1f}"),
     ("CG it", "cg_iterations_mean", "{:>6.1f}"), ("B/part", "bytes_per_particle", "{:>7.0f}"),
     ("state MB", "state_bytes", "{:>9.1f}"), ("copy ms", "copy_s", "{:>8.2f}"),
-    ("step/copy", "step_over_copy", "{:>9.1f}"),
+    ("step/copy", "step_over_copy", "{:>9.1f}"), ("mv ms", "matvec_s", "{:>8.3f}"),
+    ("mv GB/s", "matvec_bandwidth_gbs", "{:>7.2f}"), ("copy GB/s", "copy_bandwidth_gbs", "{:>9.2f}"),
+    ("mv/copy", "matvec_over_copy_bandwidth", "{:>7.2f}"), ("mv/dram", "matvec_over_dram_copy_bandwidth", "{:>7.2f}"),
 ]
+
+
+def scaling_fit(rows: list[dict], dim: int = 3) -> dict | None:
+    """Least-squares exponent of ms/step against N (log-log) over the sizes of ``dim`` that ran, and the same for
+    the cost per step per CG iteration (the iteration count grows with the drop diameter)."""
+    ran = [r for r in rows if r.get("dim") == dim and "ms_per_step" in r]
+    if len(ran) < 2:
+        return None
+    ln = np.log([r["n"] for r in ran])
+    fit = {"dim": dim, "sizes": [r["n"] for r in ran], "points": len(ran),
+           "exponent": float(np.polyfit(ln, np.log([r["ms_per_step"] for r in ran]), 1)[0]),
+           "exponent_per_cg_iteration": float(np.polyfit(
+               ln, np.log([r["ms_per_step"] / max(r["cg_iterations_mean"], 1.0) for r in ran]), 1)[0]),
+           "not_run": [{"target_n": r["target_n"], "why": r.get("skipped") or r.get("error")}
+                       for r in rows if r.get("dim") == dim and "ms_per_step" not in r]}
+    return fit
 
 
 def format_row(r: dict) -> str:
@@ -366,7 +440,7 @@ def format_row(r: dict) -> str:
             val = case
         elif key == "state_bytes":
             val = fmt.format(r[key] / 1e6)
-        elif key == "copy_s":
+        elif key in ("copy_s", "matvec_s"):
             val = fmt.format(r[key] * 1e3)
         else:
             val = fmt.format(r[key])
@@ -443,9 +517,19 @@ def main(argv=None) -> int:
                 row = {"dim": dim, "target_n": target, "error": f"{type(err).__name__}: {err}"}
         rows.append(row)
         print(format_row(row), flush=True)
-        atomic_write_json(args.json, {"machine": machine, "rows": rows})  # after each size: partial runs kept
+        atomic_write_json(args.json, {"machine": machine, "rows": rows, "fit": scaling_fit(rows)})  # partial runs kept
+    fit = scaling_fit(rows)
     print(f"# total {time.perf_counter() - begin:.0f} s; step/copy = ms/step / (np.copyto of N x B/part "
-          f"bytes, best of 5); JSON: {args.json}")
+          f"bytes, best of 5); mv = one CG matvec (_cg_matvec, compulsory bytes / best time); mv/copy = its "
+          f"bandwidth / np.copyto's moving as many bytes (single-threaded), same run; mv/dram = the same against "
+          f"a 256 MB copy (DRAM); JSON: {args.json}")
+    if fit:
+        print(f"# 3D cost per step ∝ N^{fit['exponent']:.3f} (least squares over N = "
+              f"{', '.join(f'{v:,d}' for v in fit['sizes'])}); per CG iteration ∝ N^"
+              f"{fit['exponent_per_cg_iteration']:.3f}" + "".join(
+                  f"; ~{m['target_n']:,d} not run: {m['why']}" for m in fit["not_run"]))
+    else:
+        print("# 3D scaling fit: fewer than 2 3D sizes ran")
     if args.profile:
         for r in rows:
             for k in r.get("kernel_profile", []):
