@@ -43,7 +43,7 @@ ASSUMPTIONS = [
     "Gravity 9.81 m/s² downwards (Bond number ρ g R²/σ = 9e-5: inertia and capillarity dominate).",
     "Grain shells: the full spheres (the liquid wraps them), thickness max(r_c, 2h).",
     "Resolution: dx = 2.5 μm at ci (R/dx = 10, R_d/r_c = 1.7 with the default smooth profile: coarse), "
-    "1.25 μm at paper, where 2.5 μm is rerun beside it for the convergence check; smoke: 5 μm, 10 steps.",
+    "1.25 μm at paper, where 2.5 μm is rerun beside it for the convergence check; smoke: 4 μm, 10 steps.",
     "Liquid clusters: particles linked when closer than 2 dx; a cluster touches a grain when one of its "
     "particles lies within R + 2 dx of the grain's centre. Bridge = the liquid in clusters touching both "
     "grains; drained = clusters touching none whose centroid is below the grains' centre plane; the rest "
@@ -110,7 +110,7 @@ class Params:
 
 
 TIERS = {
-    "smoke": {"dx": 5.0e-6, "max_steps": 10, "vtu_frames": 0},
+    "smoke": {"dx": 4.0e-6, "max_steps": 10, "vtu_frames": 0},
     "ci": {"dx": 2.5e-6},
     "paper": {},
 }
