@@ -72,7 +72,7 @@ def test_pdf_contains_the_summary_values(built):
     _, pdf_path, data = built
     text = _pdf_text(pdf_path)
     rows = [report.metric_row("projectile", "ci", n, m) for n, m in data["metrics"].items()]
-    assert len(rows) == 8
+    assert len(rows) == 9  # 8 per-variant metrics + combined/range_ratio (the combine hook)
     for r in rows:
         for key in ("metric", "paper", "measured", "expected", "error", "tolerance", "result"):
             if r[key] != "—":
