@@ -302,6 +302,27 @@ def clusters(x: np.ndarray, link_radius: float) -> np.ndarray:
     return rank[labels].astype(np.int64)
 
 
+def cluster_contacts(
+    x: np.ndarray, link_radius: float, centres: np.ndarray, radius: float, reach: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Liquid clusters (:func:`clusters`) and the spheres (grains) each one touches.
+
+    Returns (labels, size, touches, inside): the cluster label of every particle, the particle count of
+    every cluster, a bool array (n_spheres, n_clusters) that is True where a cluster has a particle within
+    ``radius + reach`` of the sphere's centre, and the number of particles inside a sphere (|x − c| < radius,
+    a leak). E.g. a liquid bridge is a cluster touching two grains, a satellite one touching none.
+    """
+    x = _points("x", x, min_rows=0)
+    c = np.asarray(centres, dtype=float).reshape(-1, x.shape[1])
+    lab = clusters(x, link_radius)
+    n_lab = int(lab.max()) + 1 if lab.size else 0
+    size = np.bincount(lab, minlength=n_lab)
+    dist = np.linalg.norm(x[None, :, :] - c[:, None, :], axis=2)  # (n_spheres, n_particles)
+    touches = np.array([np.bincount(lab, weights=d < radius + reach, minlength=n_lab) > 0 for d in dist],
+                       dtype=bool).reshape(len(c), n_lab)
+    return lab, size, touches, int(np.count_nonzero(dist < radius))
+
+
 def surface_radius_stats(x: np.ndarray, dx: float) -> tuple[float, float]:
     """(mean, std) of the distance of the free-surface particles to the centroid of ``x``;
     std/mean measures roundness (physics.md §10: a square drop relaxed to 0.0036)."""

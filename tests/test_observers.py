@@ -225,3 +225,19 @@ def test_interface_height_reads_the_top():
     assert o.interface_height(stepped, (1.0, 2.0), dx=dx) == pytest.approx(2.0)
     with pytest.raises(ValueError, match="x_range"):
         o.interface_height(rect, (1.0, 1.0), dx=dx)
+
+
+def test_cluster_contacts_finds_bridges_satellites_and_leaks():
+    dx, R = 1.0, 5.0
+    centres = np.array([[0.0, 0.0], [14.0, 0.0]])
+    bridge = np.array([[x, 0.0] for x in np.arange(5.5, 9.0, 1.0)])   # from grain 0's surface to grain 1's
+    satellite = np.array([[7.0, 10.0], [8.0, 10.0]])                    # touches neither grain
+    leak = np.array([[-30.0, 0.0], [0.0, 2.0]])                         # far away / inside grain 0
+    x = np.vstack([bridge, satellite, leak])
+    lab, size, touches, inside = o.cluster_contacts(x, 1.5 * dx, centres, R, 2.0 * dx)
+    b, s = lab[0], lab[len(bridge)]
+    assert size[b] == len(bridge) and size[s] == 2
+    assert touches[:, b].tolist() == [True, True]           # a bridge touches both
+    assert touches[:, s].tolist() == [False, False]         # a satellite touches none
+    assert touches.shape == (2, int(lab.max()) + 1)
+    assert inside == 1

@@ -11,6 +11,14 @@ from collections.abc import Sequence
 import numpy as np
 
 
+def check_params(params, checks: Sequence[tuple[str, bool, str]]) -> None:
+    """Raise the one-line ``ValueError`` naming the first field of ``params`` whose check failed, with its
+    allowed range; ``checks`` = [(field name, ok, allowed), ...] (used by each case's ``Params``)."""
+    for name, ok, allowed in checks:
+        if not ok:
+            raise ValueError(f"parameter {name}={getattr(params, name)!r} not allowed; allowed: {allowed}")
+
+
 def window(values: Sequence[float], fraction: float) -> np.ndarray:
     """The last ``fraction`` of a time series (at least one sample), NaNs dropped."""
     v = np.asarray(values, dtype=float)

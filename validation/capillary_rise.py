@@ -122,9 +122,7 @@ class Params:
             ("mu", self.mu > 0, "mu > 0"),
             ("g", self.g > 0, "g > 0"),
         ]
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ValueError(f"parameter {name}={getattr(self, name)!r} not allowed; allowed: {allowed}")
+        cm.check_params(self, checks)
 
 
 # Fixed run times per width [s], from the settling time of the linearised rise

@@ -118,9 +118,7 @@ class Params:
             ("max_steps", self.max_steps >= 0, "max_steps >= 0"),
             ("dt_safety", 0 < self.dt_safety <= 4, "0 < dt_safety <= 4"),
         ]
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ValueError(f"parameter {name}={getattr(self, name)!r} not allowed; allowed: {allowed}")
+        cm.check_params(self, checks)
 
 
 TIERS = {
@@ -215,17 +213,11 @@ def classify(x: np.ndarray, centres: np.ndarray, R: float, p: Params) -> dict:
     on each grain only, in satellites (touching none, ≥ satellite_min particles) and in specks (smaller)."""
     from taichi_isph import observers as o
 
-    lab = o.clusters(x, p.link_dx * p.dx)
-    touch = [np.linalg.norm(x - c, axis=1) < R + p.touch_dx * p.dx for c in centres]
-    n_lab = int(lab.max()) + 1 if lab.size else 0
-    size = np.bincount(lab, minlength=n_lab)
-    t_wet = np.bincount(lab, weights=touch[WET], minlength=n_lab) > 0
-    t_dry = np.bincount(lab, weights=touch[DRY], minlength=n_lab) > 0
-    bridge = t_wet & t_dry
+    _, size, touches, inside = o.cluster_contacts(x, p.link_dx * p.dx, centres, R, p.touch_dx * p.dx)
+    t_wet, t_dry = touches[WET], touches[DRY]
     free = ~(t_wet | t_dry)
-    inside = sum(int(np.count_nonzero(np.linalg.norm(x - c, axis=1) < R)) for c in centres)
     return {
-        "bridge": int(size[bridge].sum()),
+        "bridge": int(size[t_wet & t_dry].sum()),
         "wet": int(size[t_wet & ~t_dry].sum()),
         "dry": int(size[t_dry & ~t_wet].sum()),
         "satellites": int(np.count_nonzero(free & (size >= p.satellite_min))),

@@ -108,9 +108,7 @@ class Params:
             ("start", self.start in ("auto", "half", "target"), "'auto', 'half' or 'target'"),
             ("max_steps", self.max_steps >= 0, "max_steps >= 0"),
         ]
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ValueError(f"parameter {name}={getattr(self, name)!r} not allowed; allowed: {allowed}")
+        cm.check_params(self, checks)
 
 
 def _label(profile: str, theta: float) -> str:
