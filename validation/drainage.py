@@ -104,9 +104,7 @@ class Params:
             ("max_steps", self.max_steps >= 0, "max_steps >= 0"),
             ("dt_safety", 0 < self.dt_safety <= 4, "0 < dt_safety <= 4"),
         ]
-        for name, ok, allowed in checks:
-            if not ok:
-                raise ValueError(f"parameter {name}={getattr(self, name)!r} not allowed; allowed: {allowed}")
+        cm.check_params(self, checks)
 
 
 TIERS = {
@@ -166,23 +164,17 @@ def build(p: Params):
 # -- measurement -----------------------------------------------------------------------------------
 
 
-def classify(x: np.ndarray, centres: np.ndarray, R: float, p: Params, n_drop: int) -> dict:
+def classify(x: np.ndarray, centres: np.ndarray, R: float, p: Params) -> dict:
     """Particle counts: bridge (clusters touching both grains), on grain 0 / 1 only, drained (free clusters
     below the centre plane), satellites (other free clusters), the largest drained cluster, and the
     particles inside a grain."""
     from taichi_isph import observers as o
 
-    lab = o.clusters(x, p.link_dx * p.dx)
-    n_lab = int(lab.max()) + 1 if lab.size else 0
-    size = np.bincount(lab, minlength=n_lab)
-    t0 = np.bincount(lab, weights=np.linalg.norm(x - centres[0], axis=1) < R + p.touch_dx * p.dx,
-                     minlength=n_lab) > 0
-    t1 = np.bincount(lab, weights=np.linalg.norm(x - centres[1], axis=1) < R + p.touch_dx * p.dx,
-                     minlength=n_lab) > 0
-    zc = np.bincount(lab, weights=x[:, 2], minlength=n_lab) / np.maximum(size, 1)
+    lab, size, touches, inside = o.cluster_contacts(x, p.link_dx * p.dx, centres, R, p.touch_dx * p.dx)
+    t0, t1 = touches
+    zc = np.bincount(lab, weights=x[:, 2], minlength=size.size) / np.maximum(size, 1)
     free = ~(t0 | t1)
     drained = free & (zc < 0.0)
-    inside = sum(int(np.count_nonzero(np.linalg.norm(x - c, axis=1) < R)) for c in centres)
     return {
         "bridge": int(size[t0 & t1].sum()),
         "grain0": int(size[t0 & ~t1].sum()),
@@ -235,23 +227,26 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     frame_dt = p.t_end / p.vtu_frames if p.vtu_frames else math.inf
     next_frame = 0.0
     keys = ("t", "bridge", "grain0", "grain1", "drained", "largest_drained", "satellites", "inside",
-            "zmin_gap", "zmin", "rho_bulk", "contact")
+            "zmin_gap", "zmin", "contact")
     s = {k: [] for k in keys}
+    rho_ref = math.nan  # interior density after the first sample interval (ρ is first summed in step 1)
     snaps = []
     half_gap = 0.5 * info["gap"]
 
     def sample():
+        nonlocal rho_ref
         st = sim.state()
         liq = st["kind"] == LIQUID
         x = st["x"][liq]
-        c = classify(x, centres, R, p, n0)
+        c = classify(x, centres, R, p)
         s["t"].append(sim.t)
         for k in ("bridge", "grain0", "grain1", "drained", "largest_drained", "satellites", "inside"):
             s[k].append(c[k])
         in_gap = np.abs(x[:, 0]) < half_gap
         s["zmin_gap"].append(float(x[in_gap, 2].min()) if np.any(in_gap) else math.inf)
         s["zmin"].append(float(x[:, 2].min()))
-        s["rho_bulk"].append(interior_density(st, sim.params.h, p))
+        if len(s["t"]) == 2:
+            rho_ref = interior_density(st, sim.params.h, p)
         d = min(float(np.linalg.norm(x - cc, axis=1).min()) for cc in centres)
         s["contact"].append(d < R + p.touch_dx * p.dx)
         snaps.append((sim.t, _slice(x, p.dx)))
@@ -288,8 +283,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     since = (lambda tt: 1e6 * (tt - t_contact)) if math.isfinite(t_contact) else (lambda tt: math.nan)
     V0 = n0 * p.dx**3
     inside = float(s["inside"][-1])
-    rho_ref = s["rho_bulk"][1] if len(t) > 1 else math.nan  # ρ is first summed in the first step
-    balance = (n0 - inside) / n0 * rho_ref / s["rho_bulk"][-1] - 1.0
+    balance = (n0 - inside) / n0 * rho_ref / interior_density(sim.state(), sim.params.h, p) - 1.0
     metrics = {
         "bridge_fraction": vb_end,
         "bridge_volume_R3": vb_end * V0 / R**3,
