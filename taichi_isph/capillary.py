@@ -113,15 +113,14 @@ CALIBRATION, WETTING = _load_calibration()
 
 
 def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: float, theta_deg: float,
-                  mode: str = "young") -> tuple[float, bool]:
-    """β = s_sl/s_ll for a contact angle θ: Young's eq. 6 (default), or with mode="calibrated" the measured
-    map of the *apparent* sessile-drop angle θ(β) (monotone interpolation in cos θ, tools/calibrate_wetting.py).
+                  mode: str = "calibrated") -> tuple[float, bool]:
+    """β = s_sl/s_ll for a contact angle θ: with mode="calibrated" (the default) the measured map θ(β) of
+    the profile and dimension (monotone interpolation in cos θ, tools/calibrate_wetting.py), Young's eq. 6
+    where no map exists (3D, the cosine profile) or with mode="young". Returns (β, from_map).
 
-    Young is the default (the paper's relation). Measured with it (README, wetting note): a 30° wall
-    reads 45–49° in equilibrium on one wall (sessile drops of any size, single-wall menisci), set by the
-    pairwise term of the wall-pressure extrapolation, while the capillary rise in a gap narrower than
-    2 r_c comes within ≈ 2 % of 2σcos30°/(ρgw). The map is measured on sessile drops, so validating
-    sessile drops with it would be circular; with it the narrow-gap rise is 30 % high."""
+    Why a map (physics.md §11): with eq. 6 a 30° wall reads ≈ 47° on one wall in this model (plate bridges,
+    sessile drops, single-wall menisci; README, wetting note). The map is measured on liquid bridges
+    between two plates 30 dx apart, a geometry no validation case uses."""
     pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
     if mode == "young" or not pts:
         return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False
@@ -155,7 +154,7 @@ class PairStrengths:
     @classmethod
     def from_sigma_theta(
         cls, profile, dim: int, sigma: float, theta_deg: float, rc: float, h: float, dx: float,
-        kappa: float | None = None, wetting: str = "young", adhesion_ratio: float | None = None,
+        kappa: float | None = None, wetting: str = "calibrated", adhesion_ratio: float | None = None,
     ) -> "PairStrengths":
         if sigma < 0:
             raise ValueError(f"surface tension sigma={sigma} not allowed; allowed: sigma >= 0 N/m")

@@ -254,6 +254,48 @@ def contact_angle_circle(x_liquid: np.ndarray, substrate_level: float, dx: float
     return math.degrees(math.acos(float(np.clip(cos_t, -1.0, 1.0))))
 
 
+def contact_angle_bridge(x_liquid: np.ndarray, x_wall: np.ndarray, plates: tuple[float, float], dx: float,
+                         axis: int = 0, up_axis: int = 1) -> tuple[float, float]:
+    """Contact angles of the two menisci of a liquid bridge between plates at ``plates`` = (lo, hi)
+    along ``up_axis`` (:func:`taichi_isph.scenarios.plate_bridge`), (left, right) along ``axis``.
+
+    With no gravity each meniscus is a circular arc symmetric about mid-gap that meets both plates at θ:
+    with u = distance from mid-gap and k the signed curvature (k > 0 concave, i.e. θ < 90°) its outer
+    edge is x(u) = x₀ ± k u²/(1 + √(1 − k²u²)), and cos θ = k·gap/2. The edge of each row of particles
+    one spacing tall (its outermost centre + dx/2), for rows more than 2 dx from either plate, is
+    fitted for (x₀, k) by least squares; a flat meniscus (k = 0) is no special case. ``x_wall`` is
+    accepted for symmetry with the other observers and unused (the rows need no surface detector)."""
+    from scipy.optimize import least_squares
+
+    x = _points("x_liquid", x_liquid, min_rows=4)
+    dx = _positive("dx", dx)
+    lo, hi = float(plates[0]), float(plates[1])
+    mid_gap, half_gap = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    row = np.floor((x[:, up_axis] - lo) / dx).astype(int)
+    n_rows = int(round((hi - lo) / dx))
+    inner = (row >= 2) & (row < n_rows - 2)
+    centre = x[:, axis].mean()
+    kmax = (1.0 - 1e-9) / half_gap
+    out = []
+    for side in (-1.0, 1.0):
+        sel = inner & ((x[:, axis] - centre) * side > 0)
+        rows = np.unique(row[sel])
+        if len(rows) < 3:
+            raise ValueError(f"too few particle rows on the {'left' if side < 0 else 'right'} meniscus")
+        # outermost centre of each row + dx/2, mirrored so that the liquid lies at smaller values; in dx
+        edge = (np.array([(side * x[sel & (row == r), axis]).max() for r in rows]) + 0.5 * dx) / dx
+        u = (lo + (rows + 0.5) * dx - mid_gap) / dx
+
+        def resid(q):
+            x0, k = q
+            return x0 + k * u**2 / (1.0 + np.sqrt(np.maximum(1.0 - (k * u) ** 2, 0.0))) - edge
+
+        fit = least_squares(resid, x0=[edge.min(), 0.0], bounds=([-np.inf, -kmax * dx], [np.inf, kmax * dx]))
+        fit.x[1] /= dx
+        out.append(math.degrees(math.acos(float(np.clip(fit.x[1] * half_gap, -1.0, 1.0)))))
+    return out[0], out[1]
+
+
 def contact_angle_cap(
     x_liquid: np.ndarray, substrate_level: float, dx: float, up_axis: int = 1
 ) -> dict[str, float]:

@@ -26,7 +26,7 @@ class SimParams:
     profile: str = "smooth"                   # pairwise profile: "smooth" or "cosine" (capillary.py)
     h_over_dx: float | None = None            # smoothing length h/dx (None: the profile's recommendation)
     rc_over_dx: float | None = None           # pairwise cutoff r_c/dx (None: the profile's recommendation)
-    wetting: str = "young"                    # s_sl from eq. 6 ("young") or the apparent-angle map ("calibrated")
+    wetting: str = "calibrated"               # s_sl from the measured θ(β) map where one exists, else eq. 6; or "young"
     adhesion_ratio: float | None = None       # β = s_sl/s_ll set directly (overrides theta_deg; calibration)
     viscosity: str = "morris"                 # "morris" (paper eq. 2) or "monaghan" (central: conserves L)
     kappa: float | None = None                # σ_eff/σ_mf; None: the measured table in capillary.py

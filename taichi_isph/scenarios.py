@@ -87,6 +87,30 @@ def sessile_drop(theta_deg: float, radius_dx: float = 20.0, start_theta_deg: flo
     return Simulation(params, x, kind), 0.0
 
 
+def plate_bridge(theta_deg: float, gap_dx: int = 20, length_dx: int | None = None, dx: float = 1e-5, **param_kw):
+    """A 2D liquid bridge between two horizontal plates ``gap_dx`` apart, periodic along them, no gravity:
+    a rectangle of ``length_dx`` (default 2 gap + 20) × gap that relaxes to two circular menisci meeting
+    both plates at the wall's angle. Unlike a sessile drop it cannot leave a hydrophobic wall, and its
+    free surface has no apex far from the walls. Returns (sim, (plate_lo, plate_hi), wall positions)."""
+    from .simulation import Simulation
+
+    gap = gap_dx * dx
+    length = (length_dx or 2 * gap_dx + 20) * dx
+    base = dict(dim=2, dx=dx, sigma=0.072, mu=0.005, theta_deg=theta_deg, gravity=(0.0, 0.0))
+    base.update(param_kw)
+    probe = SimParams(**{**base, "domain_lo": (0.0, 0.0), "domain_hi": (1.0, 1.0), "periodic": (False, False)})
+    layers = wall_layers(probe)
+    width = length + 2.0 * math.ceil((probe.rc + 10 * dx) / dx) * dx
+    params = SimParams(**{**base, "domain_lo": (0.0, -(layers + 1) * dx),
+                          "domain_hi": (width, gap + (layers + 1) * dx), "periodic": (True, False)})
+    liquid = geometry.lattice_box((0.5 * (width - length), 0.0), (0.5 * (width + length), gap), dx)
+    walls = np.vstack([geometry.lattice_box((0.0, -layers * dx), (width, 0.0), dx),
+                       geometry.lattice_box((0.0, gap), (width, gap + layers * dx), dx)])
+    x = np.vstack([liquid, walls])
+    kind = np.r_[np.full(len(liquid), LIQUID), np.full(len(walls), WALL)].astype(np.int32)
+    return Simulation(params, x, kind), (0.0, gap), walls
+
+
 def tank(width_dx: int, depth_dx: int, dx: float = 1e-4, gravity: float = 9.81, sigma: float = 0.0,
          height_dx: int | None = None, **param_kw):
     """A 2D liquid column of ``depth_dx`` layers in a walled tank (floor and side walls) under gravity."""

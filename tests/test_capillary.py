@@ -37,8 +37,21 @@ def test_smooth_profile_is_c1_at_cutoff_and_cosine_is_not():
 @pytest.mark.parametrize("theta", [30.0, 90.0, 150.0])
 def test_young_relation_eq6(theta):
     st = capillary.PairStrengths.from_sigma_theta(capillary.SmoothWellProfile, 2, 0.07, theta, 6.0, 2.0, 1.0,
-                                                  kappa=0.5)
+                                                  kappa=0.5, wetting="young")
     assert (-st.s_ll + 2 * st.s_sl) / st.s_ll == pytest.approx(math.cos(math.radians(theta)), abs=1e-14)
+    assert not st.wetting_calibrated
+
+
+def test_wetting_map_is_the_default_and_interpolates_its_measured_points():
+    pts = capillary.WETTING[("smooth", 2, 6.0, 2.0)]  # measured by tools/calibrate_wetting.py
+    for beta, theta in pts[1:-1]:
+        b, from_map = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, theta)
+        assert from_map and b == pytest.approx(beta, rel=1e-9)
+    st = capillary.PairStrengths.from_sigma_theta(capillary.SmoothWellProfile, 2, 0.07, 30.0, 6.0, 2.0, 1.0)
+    assert st.wetting_calibrated
+    # no map in 3D or for the cosine profile: Young's eq. 6
+    assert capillary.wetting_ratio("smooth", 3, 6.0, 2.0, 60.0) == (pytest.approx(0.75), False)
+    assert capillary.wetting_ratio("cosine", 2, 4.0, 1.5, 60.0) == (pytest.approx(0.75), False)
 
 
 def test_calibrated_strength_uses_measured_factor():

@@ -91,11 +91,12 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
     assert len(crossings) >= 2
 
 
-@pytest.mark.xfail(strict=True, reason="measured 48.4° in this exact set-up (tools/compare_profiles.py, smooth) "
-                   "with Young's β = 0.933: the drop spreads to 36° and retracts to the model's equilibrium (the same "
-                   "wall's single-wall meniscus reads 45.3°; README, wetting note); tolerance 30 ± 5°")
+@pytest.mark.xfail(strict=True, reason="measured 35.9° in this exact set-up with the plate-bridge-calibrated β = 1.048 "
+                   "(48.4° with Young's β = 0.933): the drop spreads 20 → 37.6 dx; the bridge map and the sessile drop "
+                   "differ by ≈ 6° at 30° (README, wetting note); tolerance 30 ± 5°")
 def test_sessile_drop_spreads_to_30_degrees(ti_cpu):
-    """A half-disc (R = 20 dx) on a wall of θ0 = 30° (Young, eq. 6) spreads: circle-fit angle within 5°.
+    """A half-disc (R = 20 dx) on a wall of θ0 = 30° spreads: circle-fit angle within 5°. The wall's β comes
+    from the engine's measured θ(β) map (wetting='calibrated', measured on plate bridges, not on drops).
 
     μ = 0.005 Pa s (Oh ≈ 0.04) so that the drop settles within 5 capillary times; the angle is the
     mean over the last quarter."""

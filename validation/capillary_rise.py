@@ -47,10 +47,11 @@ ASSUMPTIONS = [
     "enter the equilibrium height.",
     "Contact angle θ = 30° on both plates and on the floor (a model wall property, like the paper's; "
     "not a measured FC-40 value): ≤ 45° so that a 1° error in θ moves h̄ by only tan θ · 1° = 1.0 %.",
-    "Adhesion: Young's eq. 6 (the paper's, and the engine default wetting='young'). With the apparent-angle "
-    "map of sessile drops (wetting='calibrated', β = 1.093 at 30°) the rise came out +29 to +33 % (measured "
-    "2026-12-13). Neither is a consistent single-wall angle: with Young the outer menisci read 45° while the "
-    "10-dx gap rises as if 30° (README, wetting note); theta_outer_meniscus reports it.",
+    "Adhesion: the engine default wetting='calibrated', β from the θ(β) map measured on plate bridges 30 dx "
+    "apart (tools/calibrate_wetting.py): the wall's single-wall angle, which theta_outer_meniscus checks. "
+    "The gap at ci (10 dx) is narrower than 2 r_c = 12 dx, so liquid in it feels both plates: with Young's "
+    "eq. 6 (`--set wetting=young`) the gap rose as if 30° (−0.4/+0.3/+1.6 %) while the outer menisci read "
+    "43–46° (measured 2026-12-13; README, wetting note).",
     "Resolution: dx = w / gap_dx with gap_dx = 10 at ci, 20 at paper (the same particle count across "
     "every gap); smoke: gap_dx = 6 and a few steps (checks only that it runs).",
     "Plates: thickness = wall_layers(params) layers (≥ r_c and ≥ 2h, physics.md §3), bottom edge "
@@ -102,7 +103,7 @@ class Params:
     samples: int = 200  # h(t) samples over the run
     average_fraction: float = 0.25  # heights averaged over this last fraction of the run
     dt_safety: float = 1.0  # multiplies every engine time-step limit
-    wetting: str = "young"  # s_sl from Young's eq. 6 (paper), or "calibrated" (engine's apparent-angle map)
+    wetting: str = "calibrated"  # s_sl from the engine's measured θ(β) map (eq. 6 where none), or "young"
 
     def __post_init__(self):
         checks = [

@@ -44,8 +44,8 @@ ASSUMPTIONS = [
     "stiffness giving a 1 % overlap at 5 m/s; physics.md §7): every loss in e comes from the liquid. "
     "The paper does not say how its grains touch.",
     "Contact angle θ = 60° on both grains (not stated; hydrophilic and still a drop several particles high "
-    "at ci), Young's eq. 6 for the adhesion (engine default). The 2D sessile-drop case measures the "
-    "resulting apparent angle (66.8° for 60° at ci): the wetting error carries over.",
+    "at ci), Young's eq. 6 for the adhesion (the engine's default falls back to it: its θ(β) map is 2D only). "
+    "The 2D sessile drops read 66.8° for 60° with eq. 6 (contact_angle, wetting=young): that error carries over.",
     "Initial drop: the equilibrium spherical lens of that volume and angle on the wet sphere "
     "(geometry.lens_on_sphere), on the side facing the dry sphere, relaxed for relax_tcap capillary times "
     "t_cap = √(ρ R_d³/σ) with both grains held, then the dry sphere is launched.",

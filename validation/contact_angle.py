@@ -60,10 +60,12 @@ ASSUMPTIONS = [
     "angle θ0 with the drop's own volume, N dx^dim (N liquid particles).",
     "Time step: the engine's limits at dt_safety = 1 (the capillary limit binds, ~900 steps per "
     "t_cap at R0 = 20 dx).",
-    "Adhesion: Young's eq. 6 (the paper's, and the engine default wetting='young'), s_sl = s_ll (1 + cos θ0)/2. "
-    "The engine's measured apparent-angle map (wetting='calibrated', tools/calibrate_wetting.py) is not used: "
-    "it was measured on these very drops, so judging them by it would be circular (README, wetting note). "
-    "`--set wetting=calibrated` runs it.",
+    "Adhesion: the engine default wetting='calibrated': β = s_sl/s_ll from the measured θ(β) map of the smooth "
+    "profile in 2D (tools/calibrate_wetting.py, taichi_isph/calibration.json), measured on a liquid bridge "
+    "between two plates 30 dx apart; no sessile drop enters it, so these drops verify it. Young's eq. 6 "
+    "(the paper's relation) reads a 30° wall as ≈ 48° in this model (README, wetting note) and runs with "
+    "`--set wetting=young`. The paper's cosine profile has no map (its contact line pins, "
+    "tools/wetting_cosine_2d.json) and runs with Young's eq. 6; 3D runs use eq. 6 too (no 3D map).",
     "Both pairwise profiles at ci and paper: the engine default 'smooth' (r_c = 6 dx, h = 2 dx) and "
     "the paper's 'cosine' (eq. 3; r_c = 4 dx, h = 1.5 dx), each with its own σ calibration; "
     "tolerances are judged on both.",
@@ -89,7 +91,7 @@ class Params:
     start: str = "auto"  # "auto": half-disc if θ0 ≤ 90 else target cap; "half"; "target"
     max_steps: int = 0  # stop after this many steps (0: no limit; smoke only)
     dt_safety: float = 1.0  # multiplies every engine time-step limit
-    wetting: str = "young"  # s_sl from Young's eq. 6 (paper), or "calibrated" (engine's apparent-angle map)
+    wetting: str = "calibrated"  # s_sl from the engine's measured θ(β) map (eq. 6 where none), or "young"
 
     def __post_init__(self):
         checks = [
