@@ -254,8 +254,8 @@ def contact_angle_circle(x_liquid: np.ndarray, substrate_level: float, dx: float
     return math.degrees(math.acos(float(np.clip(cos_t, -1.0, 1.0))))
 
 
-def contact_angle_bridge(x_liquid: np.ndarray, x_wall: np.ndarray, plates: tuple[float, float], dx: float,
-                         axis: int = 0, up_axis: int = 1) -> tuple[float, float]:
+def contact_angle_bridge(x_liquid: np.ndarray, plates: tuple[float, float], dx: float, axis: int = 0,
+                         up_axis: int = 1) -> tuple[float, float]:
     """Contact angles of the two menisci of a liquid bridge between plates at ``plates`` = (lo, hi)
     along ``up_axis`` (:func:`taichi_isph.scenarios.plate_bridge`), (left, right) along ``axis``.
 
@@ -263,8 +263,7 @@ def contact_angle_bridge(x_liquid: np.ndarray, x_wall: np.ndarray, plates: tuple
     with u = distance from mid-gap and k the signed curvature (k > 0 concave, i.e. θ < 90°) its outer
     edge is x(u) = x₀ ± k u²/(1 + √(1 − k²u²)), and cos θ = k·gap/2. The edge of each row of particles
     one spacing tall (its outermost centre + dx/2), for rows more than 2 dx from either plate, is
-    fitted for (x₀, k) by least squares; a flat meniscus (k = 0) is no special case. ``x_wall`` is
-    accepted for symmetry with the other observers and unused (the rows need no surface detector)."""
+    fitted for (x₀, k) by least squares (lengths in dx); a flat meniscus (k = 0) is no special case."""
     from scipy.optimize import least_squares
 
     x = _points("x_liquid", x_liquid, min_rows=4)
@@ -275,7 +274,7 @@ def contact_angle_bridge(x_liquid: np.ndarray, x_wall: np.ndarray, plates: tuple
     n_rows = int(round((hi - lo) / dx))
     inner = (row >= 2) & (row < n_rows - 2)
     centre = x[:, axis].mean()
-    kmax = (1.0 - 1e-9) / half_gap
+    kmax = (1.0 - 1e-9) * dx / half_gap  # |cos θ| ≤ 1, k in 1/dx
     out = []
     for side in (-1.0, 1.0):
         sel = inner & ((x[:, axis] - centre) * side > 0)
@@ -290,9 +289,8 @@ def contact_angle_bridge(x_liquid: np.ndarray, x_wall: np.ndarray, plates: tuple
             x0, k = q
             return x0 + k * u**2 / (1.0 + np.sqrt(np.maximum(1.0 - (k * u) ** 2, 0.0))) - edge
 
-        fit = least_squares(resid, x0=[edge.min(), 0.0], bounds=([-np.inf, -kmax * dx], [np.inf, kmax * dx]))
-        fit.x[1] /= dx
-        out.append(math.degrees(math.acos(float(np.clip(fit.x[1] * half_gap, -1.0, 1.0)))))
+        fit = least_squares(resid, x0=[edge.min(), 0.0], bounds=([-np.inf, -kmax], [np.inf, kmax]))
+        out.append(math.degrees(math.acos(float(np.clip(fit.x[1] * half_gap / dx, -1.0, 1.0)))))
     return out[0], out[1]
 
 

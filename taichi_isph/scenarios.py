@@ -91,7 +91,7 @@ def plate_bridge(theta_deg: float, gap_dx: int = 20, length_dx: int | None = Non
     """A 2D liquid bridge between two horizontal plates ``gap_dx`` apart, periodic along them, no gravity:
     a rectangle of ``length_dx`` (default 2 gap + 20) × gap that relaxes to two circular menisci meeting
     both plates at the wall's angle. Unlike a sessile drop it cannot leave a hydrophobic wall, and its
-    free surface has no apex far from the walls. Returns (sim, (plate_lo, plate_hi), wall positions)."""
+    free surface has no apex far from the walls. Returns (sim, (plate_lo, plate_hi))."""
     from .simulation import Simulation
 
     gap = gap_dx * dx
@@ -108,7 +108,7 @@ def plate_bridge(theta_deg: float, gap_dx: int = 20, length_dx: int | None = Non
                        geometry.lattice_box((0.0, gap), (width, gap + layers * dx), dx)])
     x = np.vstack([liquid, walls])
     kind = np.r_[np.full(len(liquid), LIQUID), np.full(len(walls), WALL)].astype(np.int32)
-    return Simulation(params, x, kind), (0.0, gap), walls
+    return Simulation(params, x, kind), (0.0, gap)
 
 
 def tank(width_dx: int, depth_dx: int, dx: float = 1e-4, gravity: float = 9.81, sigma: float = 0.0,

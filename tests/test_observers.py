@@ -111,7 +111,7 @@ def test_circle_and_cap_angles_on_ideal_segments(theta):
     assert cap["theta_deg"] == pytest.approx(theta, abs=4.0)
 
 
-def _ideal_bridge(theta: float, gap: int = 20, length: int = 60) -> tuple[np.ndarray, np.ndarray]:
+def _ideal_bridge(theta: float, gap: int = 20, length: int = 60) -> np.ndarray:
     """Lattice-filled bridge between plates y = 0 and y = gap (dx = 1) with circular menisci at θ."""
     H = float(gap)
     x = g.lattice_box((-length / 2 - H, 0.0), (length / 2 + H, H), 1.0)
@@ -128,21 +128,19 @@ def _ideal_bridge(theta: float, gap: int = 20, length: int = 60) -> tuple[np.nda
             keep &= (xs < length / 2 + off) & ~inside
         else:           # convex: liquid inside the circle or left of its centre
             keep &= inside | (xs < length / 2 - off)
-    walls = np.vstack([g.lattice_box((-length, -6.0), (length, 0.0), 1.0),
-                       g.lattice_box((-length, H), (length, H + 6.0), 1.0)])
-    return x[keep], walls
+    return x[keep]
 
 
 @pytest.mark.parametrize("theta", THETAS)
 def test_contact_angle_bridge_on_ideal_menisci(theta):
     """Gap 30 dx (the wetting calibration's). Measured on these staircases: 25.7/56.8/90.0/123.2/154.3°:
     the rows of a lattice resolve the arc's sag (6–9 dx at 30°/150°) only to ±dx/2 per row."""
-    x, walls = _ideal_bridge(theta, gap=30, length=90)
-    left, right = o.contact_angle_bridge(x, walls, (0.0, 30.0), 1.0)
+    x = _ideal_bridge(theta, gap=30, length=90)
+    left, right = o.contact_angle_bridge(x, (0.0, 30.0), 1.0)
     assert left == pytest.approx(right, abs=1e-9)  # mirror images
     assert abs(left - theta) < 5.0, (theta, left)
     dx = 1e-5  # scale-free: the same shape in metres reads the same angle
-    assert o.contact_angle_bridge(x * dx, walls * dx, (0.0, 30 * dx), dx)[1] == pytest.approx(right, abs=1e-6)
+    assert o.contact_angle_bridge(x * dx, (0.0, 30 * dx), dx)[1] == pytest.approx(right, abs=1e-6)
 
 
 def test_regression_bias_table(capsys):

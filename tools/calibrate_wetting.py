@@ -7,11 +7,10 @@ and adhesion scale alike with s. In ISPH the bulk pressure also acts between liq
 (extrapolated wall pressure), and that part does not scale with β: with eq. 6 a 30° wall reads ≈ 46°
 on one wall (README, wetting note). As for σ, the map is *measured*, and on a geometry that no
 validation case uses: a 2D liquid bridge between two plates 30 dx apart (scenarios.plate_bridge,
-μ = 0.005 Pa s, 5 capillary times of R = gap/2, both menisci's circle-fit angle averaged over the last
-third), at fixed β values, none of them set for a validation angle. capillary.wetting_ratio() inverts
-it by monotone interpolation in cos θ. The sessile drops of validation/contact_angle.py, the single-wall
-menisci of validation/capillary_rise.py then verify it. Each entry records
-its command.
+μ = 0.005 Pa s, 5 capillary times of R = gap/2, both menisci's arc-fit angle from
+observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set for
+a validation angle. capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile drops of validation/contact_angle.py, the single-wall
+menisci of validation/capillary_rise.py then verify it. Each entry records its command.
 """
 
 import argparse
@@ -42,12 +41,12 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = 5.0, gap_dx: in
     rt.init("cpu", "f64", threads=1)
     young = math.degrees(math.acos(max(-1.0, min(1.0, 2 * beta - 1))))
     # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
-    sim, plates, walls = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta)
+    sim, plates = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta)
     dx = sim.params.dx
     tc = scenarios.capillary_time(1000.0, 0.072, 0.5 * gap_dx * dx)
     hist = []
     sim.run(t_caps * tc, [Observer(0.25 * tc, lambda s: hist.append(
-        (s.t, *observers.contact_angle_bridge(s.liquid_positions(), walls, plates, dx))))], progress=False)
+        (s.t, *observers.contact_angle_bridge(s.liquid_positions(), plates, dx))))], progress=False)
     h = np.array(hist)
     last = h[h[:, 0] >= (2.0 / 3.0) * h[-1, 0], 1:].ravel()
     return {"beta": beta, "theta_young": young, "theta_measured": float(last.mean()), "theta_std": float(last.std()),

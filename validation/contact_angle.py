@@ -1,8 +1,9 @@
 """Static contact angle of a sessile drop (Nair & Pöschel 2017, §3.1, Figs. 1–2).
 
 A drop of fixed volume on a flat, periodic substrate, with no gravity, relaxes to the spherical cap
-(3D) or circular segment (2D) whose contact angle θ0 is set by Young's law through the pairwise
-solid–liquid strength, cos θ0 = (2 s_sl − s_ll)/s_ll (paper eq. 6). For a cap of sphere radius R:
+(3D) or circular segment (2D) whose contact angle θ0 is set through the pairwise solid–liquid strength
+s_sl: by the engine's measured θ(β) map (default), or by Young's law cos θ0 = (2 s_sl − s_ll)/s_ll
+(paper eq. 6). For a cap of sphere radius R:
 V = (πR³/3)(1−cosθ)²(2+cosθ) (3D), A = R²(θ − sinθ cosθ) (2D), base half-width a = R sinθ,
 height H = R(1−cosθ), tan(θ/2) = H/a (physics.md §8). θ is measured three ways on the relaxed drop:
 the paper's linear regression of the six free-surface particles nearest the substrate on each
@@ -78,7 +79,7 @@ PROFILES = ("smooth", "cosine")
 @dataclass(frozen=True)
 class Params:
     dim: int = 3  # 3: hemispherical drop (the paper); 2: half-disc
-    theta0: float = 90.0  # target (Young) contact angle [deg]
+    theta0: float = 90.0  # target contact angle [deg]
     profile: str = "smooth"  # pairwise-force profile: "smooth" (engine default) or "cosine" (paper eq. 3)
     radius_dx: float = 20.0  # radius R0 of the initial half-disc / hemisphere, in dx
     dx: float = 1.0e-5  # particle spacing [m]
@@ -425,7 +426,7 @@ def figures(result: dict, outdir: Path) -> list[Path]:
     ax.fill_between([0, 180], [-5, 175], [5, 185], color="0.85", zorder=0, label="±5°")
     ax.set_xlim(0, 180)
     ax.set_ylim(0, 180)
-    ax.set_xlabel("θ0 (Young) [deg]")
+    ax.set_xlabel("θ0 (target) [deg]")
     ax.set_ylabel("measured θ [deg]")
     ax.legend(fontsize=6)
     fig.tight_layout()
