@@ -38,8 +38,9 @@ test-fast: venv       ## unit tests only
 lint: venv
 	$(VENV)/bin/ruff check taichi_isph validation reproduce reports tests bench tools
 
-bench: venv           ## engine throughput table -> bench/results.json
+bench: venv           ## engine throughput tables -> bench/results.json (stored PPE coefficients), bench/results_on_the_fly.json (3D, recomputed)
 	$(PY) bench/engine.py
+	$(PY) bench/engine.py --ppe-coefficients on_the_fly --sizes 3d:1e4 3d:1e5 3d:1e6 --json bench/results_on_the_fly.json
 
 bench-quick: venv     ## the smallest sizes only (development)
 	$(PY) bench/engine.py --quick --json /tmp/taichi-isph-bench-quick.json

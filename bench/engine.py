@@ -9,8 +9,12 @@ NumPy copy of that many bytes (the step time in units of "copies of the whole st
 bandwidth of one CG matrix–vector product against a NumPy copy moving as many bytes (and a 256 MB one), and,
 below the table, the least-squares exponent of the cost per step against N over the 3D sizes that ran.
 
+With ``--ppe-coefficients on_the_fly`` the pressure solver recomputes its coefficients B_ij in every CG
+product instead of storing them (SimParams.ppe_coefficients): 3.6 KB less per particle in 3D, for flops.
+
     python bench/engine.py [--quick] [--arch cpu|gpu] [--precision f32|f64] [--threads N]
                            [--sizes 2d:1e4 3d:1e5 ...] [--json bench/results.json] [--budget 600] [--profile]
+                           [--ppe-coefficients stored|on_the_fly]
 
 See bench/README.md.
 """
@@ -166,12 +170,12 @@ def drop_radius(dim: int, n: float) -> float:
     return (3.0 * n / (4.0 * math.pi)) ** (1.0 / 3.0) * DX
 
 
-def make_case(dim: int, target: float):
+def make_case(dim: int, target: float, ppe_coefficients: str = "stored"):
     from taichi_isph import geometry
     from taichi_isph.calibration import drop_params
 
     radius = drop_radius(dim, target)
-    params = drop_params(dim, radius, DX, sigma=SIGMA)
+    params = drop_params(dim, radius, DX, sigma=SIGMA, ppe_coefficients=ppe_coefficients)
     x = geometry.ball(np.asarray(params.domain_hi) / 2.0, radius, DX)
     return params, x, radius
 
@@ -234,8 +238,9 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
     from taichi_isph.simulation import Simulation
 
     init_taichi(args)
-    params, x, radius = make_case(dim, target)
-    row = {"dim": dim, "target_n": int(target), "radius_over_dx": radius / DX, "rc_over_dx": params.rc / DX,
+    params, x, radius = make_case(dim, target, args.ppe_coefficients)
+    row = {"dim": dim, "target_n": int(target), "ppe_coefficients": params.ppe_coefficients,
+           "radius_over_dx": radius / DX, "rc_over_dx": params.rc / DX,
            "h_over_dx": params.h / DX, "profile": params.profile, "loadavg_1min": _loadavg()}
     t0 = time.perf_counter()
     sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
@@ -273,15 +278,16 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
     ti.sync()
     wall = time.perf_counter() - start
 
+    sim.neighbours.build(sim.particles.x, n)  # the cells at the current positions
     nnk = sim.neighbours.nn_kernel.to_numpy()[:n]
-    nn = nnk + sim.neighbours.nn_far.to_numpy()[:n]
+    nn = sim.neighbours.count_within(sim.particles.x, n)  # r < r_c: the pairwise force's partners
     total_bytes, per_field = field_memory(sim)
     capacity = sim.particles.capacity
     bpp = total_bytes / capacity
     row.update(
         n=n, capacity=capacity, steps=k, wall_s=wall, first_step_s=t1, ms_per_step=1e3 * wall / k,
         particle_steps_per_s=n * k / wall, nn_mean=float(nn.mean()), nn_kernel_mean=float(nnk.mean()),
-        nn_max=int(nn.max()), max_neighbours=sim.neighbours.max_neighbours,
+        nn_kernel_max=int(nnk.max()), max_neighbours=sim.neighbours.max_neighbours,
         cells=sim.neighbours.total_cells, cg_iterations_mean=float(np.mean(iters)),
         cg_iterations_min=int(min(iters)), cg_iterations_max=int(max(iters)), dt_s=sim.dt,
         dt_limit=sim.timestep.binding, field_bytes=total_bytes, bytes_per_particle=bpp,
@@ -309,14 +315,17 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
 
 
 def matvec_bytes(sim, n: int, fsize: int) -> int:
-    """Compulsory memory traffic of one ``PressureProjection._cg_matvec`` (d ← z + βd, then q = A d with the
-    stored B_ij): per solved row solved_i (int32), z_i, d_i read and written, diag_i, nn_kernel_i (int32), q_i
-    written; per kernel neighbour nbr_ik (int32) and B_ik. The gathers d_j and solved_j are counted as cache
-    hits (each d_j is read once in the stream above); write-allocate reads are not counted."""
+    """Compulsory memory traffic of one ``PressureProjection._cg_matvec`` (d ← z + βd, then q = A d): per solved
+    row solved_i (int32), z_i, d_i read and written, diag_i, nn_kernel_i (int32), q_i written; per kernel
+    neighbour nbr_ik (int32) and, with stored coefficients, B_ik; recomputing them instead reads x_i and
+    kind_i (int32) per row. The gathers d_j, solved_j (and x_j, kind_j) are counted as cache hits (each is
+    read once in the streams above); write-allocate reads are not counted."""
     nnk = sim.neighbours.nn_kernel.to_numpy()[:n]
     solved = sim.pressure.solved.to_numpy()[:n].astype(bool)
     rows = int(solved.sum())
-    return int(rows * (4 + 4 + 5 * fsize) + int(nnk[solved].sum()) * (4 + fsize))
+    per_row = 4 + 4 + 5 * fsize + (0 if sim.pressure.stored else sim.params.dim * fsize + 4)
+    per_nbr = 4 + (fsize if sim.pressure.stored else 0)
+    return int(rows * per_row + int(nnk[solved].sum()) * per_nbr)
 
 
 def matvec_time(sim, n: int, args, seconds: float = 0.5) -> dict:
@@ -356,7 +365,7 @@ def probe_bytes_per_particle(args, dim: int) -> float:
     from taichi_isph.simulation import Simulation
 
     init_taichi(args)
-    params, x, _ = make_case(dim, 2000)
+    params, x, _ = make_case(dim, 2000, args.ppe_coefficients)
     sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
     fields = taichi_fields(sim)
     cap = sim.particles.capacity
@@ -480,6 +489,8 @@ def main(argv=None) -> int:
                     help="override the sizes, e.g. --sizes 2d:1e4 3d:1e5")
     ap.add_argument("--json", type=Path, default=ROOT / "bench" / "results.json",
                     help="default bench/results.json")
+    ap.add_argument("--ppe-coefficients", choices=["stored", "on_the_fly"], default="stored",
+                    help="PPE coefficients B_ij stored per step or recomputed in every CG product (SimParams)")
     ap.add_argument("--target-seconds", type=float, default=3.0, help="timed wall per size (default 3 s)")
     ap.add_argument("--min-steps", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=3)

@@ -139,8 +139,9 @@ def ours(case: str, side: int, steps: int, warmup: int, threads: int) -> dict:
     wall = time.perf_counter() - start
     st = sim.state()
     xl = st["x"][st["kind"] == LIQUID]
+    sim.neighbours.build(sim.particles.x, sim.n)  # the cells at the current positions
     nnk = sim.neighbours.nn_kernel.to_numpy()[: sim.n][kind == LIQUID]
-    nn = nnk + sim.neighbours.nn_far.to_numpy()[: sim.n][kind == LIQUID]
+    nn = sim.neighbours.count_within(sim.particles.x, sim.n)[kind == LIQUID]  # r < r_c (pairwise force)
     res = {"particles": n_liquid, "total_particles": sim.n, "steps": steps, "wall_s": wall, "setup_s": setup,
            "steps_per_s": n_liquid * steps / wall, "iterations": float(np.mean(iters)),
            "iterations_max": int(max(iters)), "dt_min": float(min(dts)), "dt_max": float(max(dts)),

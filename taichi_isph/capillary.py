@@ -195,21 +195,20 @@ class PairwiseForce:
         self.s_sl[None] = strengths.s_sl
 
     @ti.func
-    def _pair(self, i, j, s_ll, s_sl):
-        """F_ij of eq. 3: s_ll between liquid particles, s_sl between liquid and solid, 0 solid–solid."""
-        x, kind = ti.static(self.ps.x, self.ps.kind)
+    def _pair(self, i, j, r_ij, s_ll, s_sl):
+        """F_ij of eq. 3 for a pair closer than r_c: s_ll between liquid particles, s_sl between liquid and
+        solid, 0 solid–solid."""
+        kind = ti.static(self.ps.kind)
         ki, kj = kind[i], kind[j]
         s = 0.0
         if ki == 0 and kj == 0:
             s = s_ll
         elif ki == 0 or kj == 0:
             s = s_sl
-        f = ti.Vector.zero(float, x.n)
+        f = ti.Vector.zero(float, r_ij.n)
         if s != 0.0:
-            r_ij = self.nb.disp(x[i], x[j])
             r = r_ij.norm()
-            if r < self.rc:
-                f = s * self.profile.shape_ti(r / self.rc) / r * r_ij
+            f = s * self.profile.shape_ti(r / self.rc) / r * r_ij
         return f
 
     @ti.kernel
@@ -218,11 +217,16 @@ class PairwiseForce:
         x, kind = ti.static(self.ps.x, self.ps.kind)
         nb = self.nb
         s_ll, s_sl = self.s_ll[None], self.s_sl[None]
+        rc2 = self.rc * self.rc
         for i in range(n):
             f = ti.Vector.zero(float, x.n)
-            for k in range(nb.nn_kernel[i]):
-                f += self._pair(i, nb.nbr[i, k], s_ll, s_sl)
-            for k in range(nb.max_neighbours - nb.nn_far[i], nb.max_neighbours):
-                f += self._pair(i, nb.nbr[i, k], s_ll, s_sl)
+            ci = nb.cell_of(x[i])
+            for c in range(nb.n_around):  # r_c > 2h: the cells, not the kernel lists
+                start, end = nb.cell_range(ci, c)
+                for s in range(start, end):
+                    j = nb.sorted[s]
+                    r_ij = nb.disp(x[i], x[j])
+                    if j != i and r_ij.norm_sqr() < rc2:
+                        f += self._pair(i, j, r_ij, s_ll, s_sl)
             self.ps.a_pf[i] = f * self.inv_m
             self.ps.a[i] += f * self.inv_m

@@ -1,11 +1,17 @@
 """Cell-list neighbour search by counting sort, periodic in any chosen axes.
 
-The cell edge is ≥ the interaction radius, so every neighbour lies in the 3^d surrounding cells.
-Positions outside the grid box on a non-periodic axis are clamped into the edge cells: clamping is
-1-Lipschitz on the cell index, so the search stays exact. Each step a per-particle neighbour list
-(fixed capacity, overflow checked) is built once and reused by every pair loop, including every CG
-iteration. The neighbours inside the kernel support 2h fill a row from the front (``nn_kernel``), the
-pairwise-force-only ones from the back (``nn_far``).
+The cell edge is ≥ radius/reach, with radius the largest interaction range (r_c of the pairwise
+force), so every neighbour lies in the (2 reach + 1)^d surrounding cells; reach = 2 scans 42 % fewer
+candidates than reach = 1 in 3D (125 cells of (r_c/2)³ against 27 of r_c³). Measured (2 threads,
+2026-12-14): the 3D step at 1e5 particles is 16 % faster with reach 2, the 2D step 12 % slower (the
+candidates fall only from 324 to 225 there, for 25 cells instead of 9), so the Simulation uses 2 in 3D
+and 1 in 2D. Positions outside the grid box on a non-periodic axis are clamped into the
+edge cells: clamping is 1-Lipschitz on the cell index, so the search stays exact.
+Each step a per-particle list of the neighbours inside the kernel support 2h (fixed capacity,
+overflow checked) is built once and reused by every kernel-weighted pair loop, including every CG
+iteration. The pairwise force, whose range r_c is wider (3.4× as many partners in 3D) but which is
+summed once per step, walks the cells instead (:meth:`NeighbourList.cell_range`): storing its
+partners cost 5.9 KB per particle in 3D, 60 % of the engine's memory.
 On the CPU the scatter is serialised so that the lists, and therefore every sum, are deterministic
 (bit-identical restarts).
 """
@@ -19,7 +25,9 @@ import taichi as ti
 @ti.data_oriented
 class NeighbourList:
     def __init__(self, dim: int, capacity: int, lo, hi, periodic, radius: float, kernel_radius: float,
-                 max_neighbours: int, deterministic: bool, kernel_capacity: int | None = None):
+                 max_neighbours: int, deterministic: bool, reach: int = 2):
+        """``radius``: the widest pair range walked through the cells; ``kernel_radius``: the range of the
+        stored lists, ≤ radius; ``max_neighbours``: their capacity per particle; ``reach``: cells per radius."""
         self.dim = dim
         self.radius = float(radius)
         self.kernel_radius = float(kernel_radius)
@@ -27,12 +35,17 @@ class NeighbourList:
         self.periodic = tuple(bool(p) for p in periodic)
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         length = hi - lo
-        ncell = np.maximum(np.floor(length / radius).astype(int), 1)
+        if reach not in (1, 2, 3):
+            raise ValueError(f"reach={reach} not allowed; allowed: 1, 2 or 3 cells per interaction radius")
+        self.reach = int(reach)
+        self.n_around = (2 * self.reach + 1) ** dim  # cells walked around each particle's own
+        ncell = np.maximum(np.floor(length / (radius / reach)).astype(int), 1)
         for a in range(dim):
-            if self.periodic[a] and ncell[a] < 3:
+            if self.periodic[a] and ncell[a] < 2 * reach + 1:
                 raise ValueError(
                     f"periodic axis {a}: domain length {length[a]:.3g} m holds {ncell[a]} cells of "
-                    f"{radius:.3g} m; allowed: >= 3 cells (length >= 3 x interaction radius)")
+                    f"{radius / reach:.3g} m; allowed: >= {2 * reach + 1} cells (length >= "
+                    f"{(2 * reach + 1) / reach:g} x interaction radius {radius:.3g} m)")
         if np.prod(ncell.astype(float)) > 2.0e8:
             raise ValueError(f"cell grid {ncell.tolist()} too large; allowed: <= 2e8 cells (shrink the domain)")
         self.ncell_np = ncell
@@ -45,9 +58,10 @@ class NeighbourList:
         self.stride = ti.Vector(strides.tolist())
         total = int(np.prod(ncell))
         self.total_cells = total
+        if not 0.0 < self.kernel_radius <= self.radius:
+            raise ValueError(
+                f"kernel_radius={kernel_radius} not allowed; allowed: 0 < kernel_radius <= radius={radius}")
         self.max_neighbours = int(max_neighbours)
-        # kernel-support neighbours (stored first): their own capacity bounds the PPE coefficient table
-        self.kernel_capacity = min(int(kernel_capacity or max_neighbours), self.max_neighbours)
 
         self.cell_count = ti.field(ti.i32, total)
         self.cell_start = ti.field(ti.i32, total + 1)
@@ -55,8 +69,7 @@ class NeighbourList:
         self.particle_cell = ti.field(ti.i32, capacity)
         self.sorted = ti.field(ti.i32, capacity)
         self.nbr = ti.field(ti.i32, (capacity, self.max_neighbours))
-        self.nn_kernel = ti.field(ti.i32, capacity)  # entries [0, nn_kernel): r < 2h
-        self.nn_far = ti.field(ti.i32, capacity)     # entries [K − nn_far, K): 2h ≤ r < radius
+        self.nn_kernel = ti.field(ti.i32, capacity)  # entries [0, nn_kernel) of row i: r < kernel_radius
         self.overflow = ti.field(ti.i32, ())
         self.max_count = ti.field(ti.i32, ())
 
@@ -122,43 +135,68 @@ class NeighbourList:
             slot = ti.atomic_add(self.cell_fill[c], 1)
             self.sorted[slot] = i
 
+    @ti.func
+    def cell_range(self, ci, k):
+        """[start, end) in ``sorted`` of the k-th cell around cell ``ci``, k in range(self.n_around)
+        (wrapped on periodic axes; empty beyond an open edge). A runtime loop, not unrolled: 125 copies
+        of a pair loop (reach 2 in 3D) take LLVM minutes to compile."""
+        w = 2 * self.reach + 1
+        cj = ci
+        inside = True
+        q = k
+        for a in ti.static(range(self.dim)):
+            cj[a] += q % w - self.reach
+            q //= w
+            if ti.static(self.periodic[a]):
+                cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
+            elif cj[a] < 0 or cj[a] >= self.ncell[a]:
+                inside = False
+        start, end = 0, 0
+        if inside:
+            c = self.linear(cj)
+            start, end = self.cell_start[c], self.cell_start[c + 1]
+        return start, end
+
     @ti.kernel
     def _lists(self, x: ti.template(), n: ti.i32):
-        """One pass over the 3^d cells: kernel neighbours fill a row from the front, the
-        pairwise-only ones (2h ≤ r < r_c) from the back."""
+        """One pass over the neighbouring cells: the neighbours inside the kernel radius."""
         rk2 = self.kernel_radius * self.kernel_radius
-        rr2 = self.radius * self.radius
-        K = self.max_neighbours
         for i in range(n):
             ci = self.cell_of(x[i])
-            nk, nf = 0, 0
-            for off in ti.static(ti.grouped(ti.ndrange(*([(-1, 2)] * self.dim)))):
-                cj = ci + off
-                inside = True
-                for a in ti.static(range(self.dim)):
-                    if ti.static(self.periodic[a]):
-                        cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
-                    elif cj[a] < 0 or cj[a] >= self.ncell[a]:
-                        inside = False
-                if inside:
-                    c = self.linear(cj)
-                    for s in range(self.cell_start[c], self.cell_start[c + 1]):
-                        j = self.sorted[s]
-                        if j != i:
-                            r2 = self.disp(x[i], x[j]).norm_sqr()
-                            if r2 < rk2:
-                                if nk < self.kernel_capacity and nk + nf < K:
-                                    self.nbr[i, nk] = j
-                                nk += 1
-                            elif r2 < rr2:
-                                if nk + nf < K:
-                                    self.nbr[i, K - 1 - nf] = j
-                                nf += 1
-            self.nn_kernel[i] = ti.min(nk, self.kernel_capacity)
-            self.nn_far[i] = nf
-            ti.atomic_max(self.max_count[None], nk + nf)
-            if nk > self.kernel_capacity or nk + nf > K:
+            nk = 0
+            for k in range(self.n_around):
+                start, end = self.cell_range(ci, k)
+                for s in range(start, end):
+                    j = self.sorted[s]
+                    if j != i and self.disp(x[i], x[j]).norm_sqr() < rk2:
+                        if nk < self.max_neighbours:
+                            self.nbr[i, nk] = j
+                        nk += 1
+            self.nn_kernel[i] = ti.min(nk, self.max_neighbours)
+            ti.atomic_max(self.max_count[None], nk)
+            if nk > self.max_neighbours:
                 self.overflow[None] = 1
+
+    @ti.kernel
+    def _count_within(self, x: ti.template(), n: ti.i32, out: ti.types.ndarray()):
+        r2 = self.radius * self.radius
+        for i in range(n):
+            ci = self.cell_of(x[i])
+            c = 0
+            for k in range(self.n_around):
+                start, end = self.cell_range(ci, k)
+                for s in range(start, end):
+                    j = self.sorted[s]
+                    if j != i and self.disp(x[i], x[j]).norm_sqr() < r2:
+                        c += 1
+            out[i] = c
+
+    def count_within(self, x, n: int) -> np.ndarray:
+        """Number of other particles closer than ``radius`` (the cells' range), per particle, by the same
+        cell walk as the pairwise force (after :meth:`build`)."""
+        out = np.zeros(n, dtype=np.int32)
+        self._count_within(x, n, out)
+        return out
 
     def build(self, x, n: int) -> None:
         self.overflow[None] = 0
@@ -182,7 +220,6 @@ class NeighbourList:
         return int(1.6 * vol) + 16
 
     def to_numpy(self, n: int) -> list[np.ndarray]:
-        """Neighbour index lists, kernel neighbours first (for tests and observers)."""
-        nbr, nk, nf = self.nbr.to_numpy()[:n], self.nn_kernel.to_numpy()[:n], self.nn_far.to_numpy()[:n]
-        K = self.max_neighbours
-        return [np.concatenate([nbr[i, : nk[i]], nbr[i, K - nf[i]:][::-1]]) for i in range(n)]
+        """The stored (kernel-radius) neighbour index lists (for tests and observers)."""
+        nbr, nk = self.nbr.to_numpy()[:n], self.nn_kernel.to_numpy()[:n]
+        return [nbr[i, : nk[i]] for i in range(n)]

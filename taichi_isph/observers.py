@@ -285,7 +285,7 @@ def contact_angle_bridge(x_liquid: np.ndarray, plates: tuple[float, float], dx: 
         edge = (np.array([(side * x[sel & (row == r), axis]).max() for r in rows]) + 0.5 * dx) / dx
         u = (lo + (rows + 0.5) * dx - mid_gap) / dx
 
-        def resid(q):
+        def resid(q, u=u, edge=edge):
             x0, k = q
             return x0 + k * u**2 / (1.0 + np.sqrt(np.maximum(1.0 - (k * u) ** 2, 0.0))) - edge
 

@@ -35,11 +35,12 @@ class SimParams:
     periodic: tuple[bool, ...] = (False, False)
     cg_tol: float = 1.0e-6                    # relative residual of the pressure solve
     cg_max_iter: int = 500
+    ppe_coefficients: str = "stored"          # B_ij "stored" per step, or "on_the_fly" (−3.6 KB/particle in 3D)
     density_relax: float = 0.05               # compression-only density-invariance weight (physics.md §4)
     cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
     dt_safety: float = 1.0                    # multiplies every Δt limit (≤ 1 is stable by construction)
     dt_max: float = math.inf                  # optional hard cap on Δt [s]
-    max_neighbours: int = 0                   # neighbour-list capacity (0: from the packing estimate)
+    max_neighbours: int = 0                   # kernel-support (r < 2h) list capacity (0: from the packing estimate)
     capacity: int = 0                         # particle capacity (0: the initial count)
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -66,10 +67,13 @@ class SimParams:
             _check("kappa", self.kappa, 0.0 < self.kappa <= 2.0, "0 < kappa <= 2")
         _check("wetting", self.wetting, self.wetting in ("calibrated", "young"), "'calibrated' or 'young'")
         if self.adhesion_ratio is not None:
-            _check("adhesion_ratio", self.adhesion_ratio, 0.0 <= self.adhesion_ratio <= 1.5, "0 <= adhesion_ratio <= 1.5")
+            _check("adhesion_ratio", self.adhesion_ratio, 0.0 <= self.adhesion_ratio <= 1.5,
+                   "0 <= adhesion_ratio <= 1.5")
         _check("viscosity", self.viscosity, self.viscosity in ("morris", "monaghan"), "'morris' or 'monaghan'")
         _check("cg_tol", self.cg_tol, 0 < self.cg_tol < 1, "0 < cg_tol < 1")
         _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")
+        _check("ppe_coefficients", self.ppe_coefficients, self.ppe_coefficients in ("stored", "on_the_fly"),
+               "'stored' or 'on_the_fly'")
         _check("density_relax", self.density_relax, 0 <= self.density_relax <= 1, "0 <= density_relax <= 1")
         _check("cfl", self.cfl, 0 < self.cfl <= 0.5, "0 < cfl <= 0.5")
         _check("dt_safety", self.dt_safety, 0 < self.dt_safety <= 4.0, "0 < dt_safety <= 4")

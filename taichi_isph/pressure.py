@@ -65,10 +65,11 @@ class PressureProjection:
         self.z = ti.field(float, cap)
         self.d = ti.field(float, cap)
         self.q = ti.field(float, cap)
-        # B_ij of the kernel neighbours (the first nn_kernel entries of the neighbour list), built once
-        # per step and reused by every CG iteration
-        self.kernel_capacity = neighbours.kernel_capacity
-        self.B = ti.field(float, (cap, self.kernel_capacity))
+        # B_ij of the kernel neighbours, built once per step and reused by every CG iteration, or (on_the_fly)
+        # recomputed from the positions in every product: 8 bytes per neighbour (3.6 KB per particle in 3D)
+        # against a few flops per neighbour
+        self.stored = params.ppe_coefficients == "stored"
+        self.B = ti.field(float, (cap, neighbours.max_neighbours) if self.stored else (1, 1))
         # pressure-gradient acceleration of BODY particles from their liquid neighbours [m/s²]: the exact
         # reaction of the liquid's, summed into the force on a rigid grain (rigid.py)
         self.a_body = ti.Vector.field(self.dim, float, cap)
@@ -120,7 +121,8 @@ class PressureProjection:
                     r = r_ij.norm()
                     grad = kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
                     bij = self.coef(r_ij)
-                    self.B[i, k] = bij
+                    if ti.static(self.stored):
+                        self.B[i, k] = bij
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
                 rhs = -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
@@ -133,7 +135,8 @@ class PressureProjection:
                         r_wj = nb.disp(x[i], x[j])
                         bij = self.coef(r_wj)
                         rhs += bij * self.rho0 * (g[None] + self.ps.a_pf[j] - self.ps.a_w[i]).dot(r_wj)
-                    self.B[i, k] = bij
+                    if ti.static(self.stored):
+                        self.B[i, k] = bij
                     diag += bij
             else:
                 diag = 1.0
@@ -142,13 +145,17 @@ class PressureProjection:
 
     @ti.func
     def _apply(self, src: ti.template(), i):
-        """(A src)_i for a solved particle i, from the stored B_ij (B = 0 between solid particles)."""
+        """(A src)_i for a solved particle i, from B_ij stored or recomputed (B = 0 between solid particles)."""
+        x, kind = ti.static(self.ps.x, self.ps.kind)
         nb = self.nb
         s = self.diag[i] * src[i]
         for k in range(nb.nn_kernel[i]):
             j = nb.nbr[i, k]
             if self.solved[j]:
-                s -= self.B[i, k] * src[j]
+                if ti.static(self.stored):
+                    s -= self.B[i, k] * src[j]
+                elif kind[i] == LIQUID or kind[j] == LIQUID:
+                    s -= self.coef(nb.disp(x[i], x[j])) * src[j]
         return s
 
     @ti.kernel

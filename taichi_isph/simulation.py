@@ -50,11 +50,10 @@ class Simulation:
         self.particles = Particles(d, capacity)
         self.particles.set(x, kind, v=v, body=body, p=p)
         radius = max(params.rc, 2.0 * params.h)
-        k_cap = params.max_neighbours or NeighbourList.estimate_capacity(d, radius / params.dx)
+        k_cap = params.max_neighbours or NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx)
         self.neighbours = NeighbourList(
             d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
-            kernel_radius=2.0 * params.h, max_neighbours=k_cap,
-            kernel_capacity=NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx),
+            kernel_radius=2.0 * params.h, max_neighbours=k_cap, reach=2 if d == 3 else 1,  # measured: neighbours.py
             deterministic=ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64))
         self.gravity = ti.Vector.field(d, float, ())
         self.gravity[None] = params.gravity

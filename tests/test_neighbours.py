@@ -5,43 +5,47 @@ from scipy.spatial import cKDTree
 from taichi_isph.neighbours import NeighbourList
 
 
-def _search(points, lo, hi, periodic, radius, kernel_radius, deterministic=True, cap=200):
+def _search(points, lo, hi, periodic, radius, kernel_radius, deterministic=True, cap=200, reach=2):
     import taichi as ti
 
     n, dim = points.shape
     x = ti.Vector.field(dim, float, n)
     x.from_numpy(points)
-    nl = NeighbourList(dim, n, lo, hi, periodic, radius, kernel_radius, cap, deterministic)
+    nl = NeighbourList(dim, n, lo, hi, periodic, radius, kernel_radius, cap, deterministic, reach=reach)
     nl.build(x, n)
     return nl, nl.to_numpy(n)
 
 
+@pytest.mark.parametrize("reach", [1, 2])
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("periodic_axes", [(), (0,), "all"])
-def test_matches_brute_force_kdtree(ti_cpu, dim, periodic_axes):
+def test_matches_brute_force_kdtree(ti_cpu, dim, periodic_axes, reach):
     rng = np.random.default_rng(dim * 7 + len(periodic_axes))
     L = np.array([1.0, 0.8, 0.9][:dim])
     periodic = [periodic_axes == "all" or a in periodic_axes for a in range(dim)]
     n = 1500 if dim == 2 else 2500
     pts = rng.uniform(0, 1, size=(n, dim)) * L
     radius, rk = 0.1, 0.06
-    _, lists = _search(pts, np.zeros(dim), L, periodic, radius, rk)
+    nl, lists = _search(pts, np.zeros(dim), L, periodic, radius, rk, reach=reach)
     boxsize = np.where(periodic, L, 10.0 * L.max())  # cKDTree wraps only with a box; large = open
     shift = np.where(periodic, 0.0, 2.0 * L.max())
     tree = cKDTree(pts + shift, boxsize=boxsize)
-    for i in range(n):
-        ref = set(tree.query_ball_point(pts[i] + shift, radius - 1e-12)) - {i}
+    for i in range(n):  # the stored lists: r < kernel_radius
+        ref = set(tree.query_ball_point(pts[i] + shift, rk - 1e-12)) - {i}
         assert set(lists[i].tolist()) == ref
+    # the cell walk of the pairwise force: r < radius
+    import taichi as ti
+
+    x = ti.Vector.field(dim, float, n)
+    x.from_numpy(pts)
+    counts = nl.count_within(x, n)
+    ref = tree.query_ball_point(pts + shift, radius - 1e-12, return_length=True) - 1
+    assert counts.tolist() == ref.tolist()
 
 
-def test_kernel_neighbours_come_first(ti_cpu):
-    rng = np.random.default_rng(3)
-    pts = rng.uniform(0, 1, size=(800, 2))
-    nl, lists = _search(pts, [0, 0], [1, 1], [False, False], 0.1, 0.05)
-    nk = nl.nn_kernel.to_numpy()
-    for i in range(len(pts)):
-        d = np.linalg.norm(pts[lists[i]] - pts[i], axis=1)
-        assert np.all(d[: nk[i]] < 0.05) and np.all(d[nk[i]:] >= 0.05)
+def test_kernel_radius_must_not_exceed_cell_radius(ti_cpu):
+    with pytest.raises(ValueError, match="kernel_radius"):
+        _search(np.zeros((1, 2)), [0, 0], [1, 1], [False, False], 0.1, 0.2)
 
 
 def test_points_outside_open_box_are_still_found(ti_cpu):
@@ -56,13 +60,19 @@ def test_overflow_raises_clear_error(ti_cpu):
         _search(pts, [0, 0], [1, 1], [False, False], 0.1, 0.1, cap=8)
 
 
-def test_periodic_axis_needs_three_cells(ti_cpu):
-    with pytest.raises(ValueError, match=">= 3 cells"):
-        _search(np.zeros((1, 2)), [0, 0], [0.25, 1], [True, False], 0.1, 0.1)
+@pytest.mark.parametrize("reach,length,ok", [(1, 0.29, False), (1, 0.31, True), (2, 0.24, False), (2, 0.26, True)])
+def test_periodic_axis_needs_enough_cells(ti_cpu, reach, length, ok):
+    """2 reach + 1 cells of radius/reach: every neighbouring cell distinct after the wrap."""
+    args = (np.zeros((1, 2)), [0, 0], [length, 1], [True, False], 0.1, 0.1)
+    if ok:
+        _search(*args, reach=reach)
+    else:
+        with pytest.raises(ValueError, match=f">= {2 * reach + 1} cells"):
+            _search(*args, reach=reach)
 
 
 def test_parallel_scatter_finds_the_same_sets(ti_cpu):
     pts = np.random.default_rng(5).uniform(0, 1, size=(1000, 3))
     _, a = _search(pts, np.zeros(3), np.ones(3), [True, False, True], 0.12, 0.08, deterministic=True)
     _, b = _search(pts, np.zeros(3), np.ones(3), [True, False, True], 0.12, 0.08, deterministic=False)
-    assert all(set(u.tolist()) == set(v.tolist()) for u, v in zip(a, b))
+    assert all(set(u.tolist()) == set(v.tolist()) for u, v in zip(a, b, strict=True))

@@ -111,34 +111,42 @@ def test_circle_and_cap_angles_on_ideal_segments(theta):
     assert cap["theta_deg"] == pytest.approx(theta, abs=4.0)
 
 
-def _ideal_bridge(theta: float, gap: int = 20, length: int = 60) -> np.ndarray:
-    """Lattice-filled bridge between plates y = 0 and y = gap (dx = 1) with circular menisci at θ."""
+def _ideal_bridge(theta: float, gap: int = 20, length: int = 60, shift: float = 0.0) -> np.ndarray:
+    """Lattice-filled bridge between plates y = 0 and y = gap (dx = 1) with circular menisci at θ whose
+    contact points lie at x = ±(length/2 + shift)."""
     H = float(gap)
-    x = g.lattice_box((-length / 2 - H, 0.0), (length / 2 + H, H), 1.0)
+    x = g.lattice_box((-length / 2 - H - 1, 0.0), (length / 2 + H + 1, H), 1.0)
     keep = np.ones(len(x), bool)
     for side in (-1.0, 1.0):
         xs = side * x[:, 0]  # mirror the left meniscus onto the right
+        edge = length / 2 + shift
         if abs(theta - 90.0) < 1e-9:
-            keep &= xs < length / 2
+            keep &= xs < edge
             continue
         R = 0.5 * H / abs(math.cos(math.radians(theta)))
         off = math.sqrt(R * R - 0.25 * H * H)
-        inside = (xs - (length / 2 + (off if theta < 90 else -off))) ** 2 + (x[:, 1] - 0.5 * H) ** 2 < R * R
+        inside = (xs - (edge + (off if theta < 90 else -off))) ** 2 + (x[:, 1] - 0.5 * H) ** 2 < R * R
         if theta < 90:  # concave: liquid left of the arc, outside its circle
-            keep &= (xs < length / 2 + off) & ~inside
+            keep &= (xs < edge + off) & ~inside
         else:           # convex: liquid inside the circle or left of its centre
-            keep &= inside | (xs < length / 2 - off)
+            keep &= inside | (xs < edge - off)
     return x[keep]
 
 
 @pytest.mark.parametrize("theta", THETAS)
 def test_contact_angle_bridge_on_ideal_menisci(theta):
-    """Gap 30 dx (the wetting calibration's). Measured on these staircases: 25.7/56.8/90.0/123.2/154.3°:
-    the rows of a lattice resolve the arc's sag (6–9 dx at 30°/150°) only to ±dx/2 per row."""
-    x = _ideal_bridge(theta, gap=30, length=90)
-    left, right = o.contact_angle_bridge(x, (0.0, 30.0), 1.0)
-    assert left == pytest.approx(right, abs=1e-9)  # mirror images
-    assert abs(left - theta) < 5.0, (theta, left)
+    """Gap 30 dx (the wetting calibration's). A lattice staircase resolves the arc's sag (6–9 dx at
+    30°/150°) only to ±dx/2 per row, and on a lattice those errors are correlated: one position of the
+    arc reads 21–32° for 30°. Over 8 sub-spacing positions the mean is unbiased (measured 29.6 / 59.6 /
+    90.0 / 120.4 / 150.4°): disordered particles in a run sample the positions the same way."""
+    readings = []
+    for shift in np.arange(8) / 8.0:
+        x = _ideal_bridge(theta, gap=30, length=90, shift=shift)
+        left, right = o.contact_angle_bridge(x, (0.0, 30.0), 1.0)
+        assert left == pytest.approx(right, abs=1e-9)  # mirror images
+        assert abs(left - theta) < 10.0, (theta, shift, left)
+        readings.append(left)
+    assert abs(np.mean(readings) - theta) < 1.5, (theta, readings)
     dx = 1e-5  # scale-free: the same shape in metres reads the same angle
     assert o.contact_angle_bridge(x * dx, (0.0, 30 * dx), dx)[1] == pytest.approx(right, abs=1e-6)
 

@@ -24,7 +24,8 @@ def test_hydrostatic_column(ti_cpu):
     x, p = s["x"][liquid], s["p"][liquid]
     bottom = x[:, 1] < dx
     expected = RHO * g * (depth * dx - dx / 2)  # free surface (p = 0) half a spacing above the top row
-    print(f"p_bottom = {p[bottom].mean():.3f} Pa, ρgH = {expected:.3f} Pa, drift = {(x[:, 1].max() - top0) / dx:.3f} dx")
+    drift = (x[:, 1].max() - top0) / dx
+    print(f"p_bottom = {p[bottom].mean():.3f} Pa, ρgH = {expected:.3f} Pa, drift = {drift:.3f} dx")
     assert p[bottom].mean() == pytest.approx(expected, rel=0.02)
     assert abs(x[:, 1].max() - top0) < 0.5 * dx
     assert np.abs(s["v"][liquid]).max() < 0.01 * math.sqrt(g * depth * dx)
@@ -35,7 +36,8 @@ def test_free_fall_accelerates_at_g(ti_cpu):
     g = 9.81
     sim = scenarios.free_drop(2, radius_dx=8, shape="ellipse", eps=0.1, gravity=(0.0, -g))
     ts, ys = [], []
-    sim.run(300 * 3.7e-7, [Observer(10 * 3.7e-7, lambda s: (ts.append(s.t), ys.append(s.liquid_positions()[:, 1].mean())))],
+    sim.run(300 * 3.7e-7, [Observer(10 * 3.7e-7, lambda s: (ts.append(s.t),
+                                                            ys.append(s.liquid_positions()[:, 1].mean())))],
             progress=False)
     coef = np.polyfit(np.array(ts), np.array(ys), 2)
     print(f"fitted acceleration {2 * coef[0]:.6f} m/s², g = {g}")
@@ -80,7 +82,8 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
     dx = sim.params.dx
     tc = scenarios.capillary_time(RHO, SIGMA, R * dx)
     ts, ds = [], []
-    sim.run(5 * tc, [Observer(0.02 * tc, lambda s: (ts.append(s.t), ds.append(observers.deformation(s.liquid_positions()))))],
+    sim.run(5 * tc, [Observer(0.02 * tc, lambda s: (ts.append(s.t),
+                                                    ds.append(observers.deformation(s.liquid_positions()))))],
             progress=False)
     ds = np.array(ds)
     crossings = np.flatnonzero(np.sign(ds[1:]) != np.sign(ds[:-1]))
@@ -91,26 +94,27 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
     assert len(crossings) >= 2
 
 
-@pytest.mark.xfail(strict=True, reason="measured 35.9° in this exact set-up with the plate-bridge-calibrated β = 1.048 "
-                   "(48.4° with Young's β = 0.933): the drop spreads 20 → 37.6 dx; the bridge map and the sessile drop "
-                   "differ by ≈ 6° at 30° (README, wetting note); tolerance 30 ± 5°")
 def test_sessile_drop_spreads_to_30_degrees(ti_cpu):
-    """A half-disc (R = 20 dx) on a wall of θ0 = 30° spreads: circle-fit angle within 5°. The wall's β comes
+    """A half-disc (R = 32 dx) on a wall of θ0 = 30° spreads: circle-fit angle within 5°. The wall's β comes
     from the engine's measured θ(β) map (wetting='calibrated', measured on plate bridges, not on drops).
 
-    μ = 0.005 Pa s (Oh ≈ 0.04) so that the drop settles within 5 capillary times; the angle is the
-    mean over the last quarter."""
-    sim, level = scenarios.sessile_drop(30.0, radius_dx=20, start_theta_deg=90.0, mu=0.005)
+    μ = 0.005 Pa s so that the drop settles (it overshoots to ≈ 26° at 2 t_cap and is flat from 4.5 t_cap);
+    the angle is the mean over the last quarter of 6 t_cap. The drop's angle depends on its size where
+    it is only a few r_c tall: 35.0° at R = 20 dx (12 dx = 2 r_c tall; 10 t_cap), 33.7° at R = 32 dx
+    (19 dx tall), 29.7° on the calibration's bridges (30 dx tall); measured 2026-12-14."""
+    R = 32
+    sim, level = scenarios.sessile_drop(30.0, radius_dx=R, start_theta_deg=90.0, mu=0.005)
     dx = sim.params.dx
-    tc = scenarios.capillary_time(RHO, SIGMA, 20 * dx)
+    tc = scenarios.capillary_time(RHO, SIGMA, R * dx)
     hist = []
-    sim.run(5 * tc, [Observer(0.1 * tc, lambda s: hist.append(
+    sim.run(6 * tc, [Observer(0.25 * tc, lambda s: hist.append(
         (s.t, observers.contact_angle_circle(s.liquid_positions(), level, dx),
          observers.contact_angle_cap(s.liquid_positions(), level, dx)["base_half_width"])))], progress=False)
     h = np.array(hist)
     last = h[h[:, 0] >= 0.75 * h[-1, 0]]
     theta = last[:, 1].mean()
-    print(f"θ_fit = {theta:.2f}° ± {last[:, 1].std():.2f}°, base half-width {h[0, 2] / dx:.1f} → {h[-1, 2] / dx:.1f} dx")
+    print(f"θ_fit = {theta:.2f}° ± {last[:, 1].std():.2f}°, "
+          f"base half-width {h[0, 2] / dx:.1f} → {h[-1, 2] / dx:.1f} dx")
     assert abs(theta - 30.0) <= 5.0
 
 

@@ -9,8 +9,9 @@ on one wall (README, wetting note). As for σ, the map is *measured*, and on a g
 validation case uses: a 2D liquid bridge between two plates 30 dx apart (scenarios.plate_bridge,
 μ = 0.005 Pa s, 5 capillary times of R = gap/2, both menisci's arc-fit angle from
 observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set for
-a validation angle. capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile drops of validation/contact_angle.py, the single-wall
-menisci of validation/capillary_rise.py then verify it. Each entry records its command.
+a validation angle. capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile
+drops of validation/contact_angle.py, the single-wall menisci of validation/capillary_rise.py then verify it.
+Each entry records its command.
 """
 
 import argparse
@@ -34,8 +35,8 @@ SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0)]
 
 
 def equilibrium_angle(profile: str, beta: float, t_caps: float = 5.0, gap_dx: int = GAP_DX) -> dict:
-    from taichi_isph import runtime as rt
     from taichi_isph import observers, scenarios
+    from taichi_isph import runtime as rt
     from taichi_isph.simulation import Observer
 
     rt.init("cpu", "f64", threads=1)

@@ -128,14 +128,15 @@ def main(argv=None) -> int:
     table = [[c[2].format(r[c[0]]) if not (isinstance(r[c[0]], float) and math.isnan(r[c[0]])) else "nan"
               for c in COLUMNS] for r in rows]
     widths = [max(len(h), *(len(t[i]) for t in table)) for i, h in enumerate(header)]
-    print("  ".join(h.rjust(w) for h, w in zip(header, widths)))
+    print("  ".join(h.rjust(w) for h, w in zip(header, widths, strict=True)))
     for t in table:
-        print("  ".join(v.rjust(w) for v, w in zip(t, widths)))
+        print("  ".join(v.rjust(w) for v, w in zip(t, widths, strict=True)))
     atomic_write_json(args.out, {
         "title": "Pairwise-force profiles compared (2D, R = 20 dx)",
         "text": ("Command: python tools/compare_profiles.py. Ellipse ε = 0.1, water (Oh ≈ 0.008), 5 capillary "
                  "times; square of side 40 dx at μ = 0.02 Pa s after 3 capillary times; σ from the Laplace slope "
-                 "on R = 21, 24, 28 dx with the measured κ (smaller drops: see test_laplace); sessile drops at μ = 0.005 Pa s after 5 capillary "
+                 "on R = 21, 24, 28 dx with the measured κ (smaller drops: see test_laplace); "
+                 "sessile drops at μ = 0.005 Pa s after 5 capillary "
                  "times (θ: circle fit, mean over the last quarter). G: affine lattice shear modulus "
                  "(tools/shear_modulus.py) over σ/R." + (" QUICK RUN: not the table." if args.quick else "")),
         "table": {"columns": header, "rows": table}, "raw": rows})
