@@ -211,9 +211,16 @@ class PairwiseForce:
             f = s * self.profile.shape_ti(r / self.rc) / r * r_ij
         return f
 
+    def add(self, n: int) -> None:
+        """a_i += Σ_j s_ij f(r/r_c) r̂_ij / m;  a_pf_i = the same term alone. With s_ll = s_sl = 0 (no surface
+        tension) the force is zero and the r_c cell walk, a quarter of a 3D step, is skipped."""
+        if self.strengths.s_ll == 0.0 and self.strengths.s_sl == 0.0:
+            self.ps.a_pf.fill(0.0)
+            return
+        self._add(n)
+
     @ti.kernel
-    def add(self, n: ti.i32):
-        """a_i += Σ_j s_ij f(r/r_c) r̂_ij / m;  a_pf_i = the same term alone."""
+    def _add(self, n: ti.i32):
         x, kind = ti.static(self.ps.x, self.ps.kind)
         nb = self.nb
         s_ll, s_sl = self.s_ll[None], self.s_sl[None]
