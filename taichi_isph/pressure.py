@@ -145,17 +145,18 @@ class PressureProjection:
 
     @ti.func
     def _apply(self, src: ti.template(), i):
-        """(A src)_i for a solved particle i, from B_ij stored or recomputed (B = 0 between solid particles)."""
+        """(A src)_i for a solved particle i, from B_ij stored or recomputed (B = 0 between solid particles).
+        No test of j being solved: src is 0 on every unsolved particle (p is zeroed in _assemble, r, z
+        and d in _cg_init), so its term vanishes; one gather per neighbour fewer."""
         x, kind = ti.static(self.ps.x, self.ps.kind)
         nb = self.nb
         s = self.diag[i] * src[i]
         for k in range(nb.nn_kernel[i]):
             j = nb.nbr[i, k]
-            if self.solved[j]:
-                if ti.static(self.stored):
-                    s -= self.B[i, k] * src[j]
-                elif kind[i] == LIQUID or kind[j] == LIQUID:
-                    s -= self.coef(nb.disp(x[i], x[j])) * src[j]
+            if ti.static(self.stored):
+                s -= self.B[i, k] * src[j]
+            elif kind[i] == LIQUID or kind[j] == LIQUID:
+                s -= self.coef(nb.disp(x[i], x[j])) * src[j]
         return s
 
     @ti.kernel
