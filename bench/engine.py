@@ -318,7 +318,7 @@ def matvec_bytes(sim, n: int, fsize: int) -> int:
     """Compulsory memory traffic of one ``PressureProjection._cg_matvec`` (d ← z + βd, then q = A d): per solved
     row solved_i (int32), z_i, d_i read and written, diag_i, nn_kernel_i (int32), q_i written; per kernel
     neighbour nbr_ik (int32) and, with stored coefficients, B_ik; recomputing them instead reads x_i and
-    kind_i (int32) per row. The gathers d_j, solved_j (and x_j, kind_j) are counted as cache hits (each is
+    kind_i (int32) per row. The gathers d_j (on the fly also x_j, kind_j) are counted as cache hits (each is
     read once in the streams above); write-allocate reads are not counted."""
     nnk = sim.neighbours.nn_kernel.to_numpy()[:n]
     solved = sim.pressure.solved.to_numpy()[:n].astype(bool)

@@ -5,8 +5,10 @@ force), so every neighbour lies in the (2 reach + 1)^d surrounding cells; reach 
 candidates than reach = 1 in 3D (125 cells of (r_c/2)³ against 27 of r_c³). Measured (2 threads,
 2026-12-14): the 3D step at 1e5 particles is 16 % faster with reach 2, the 2D step 12 % slower (the
 candidates fall only from 324 to 225 there, for 25 cells instead of 9), so the Simulation uses 2 in 3D
-and 1 in 2D. Positions outside the grid box on a non-periodic axis are clamped into the
-edge cells: clamping is 1-Lipschitz on the cell index, so the search stays exact.
+and 1 in 2D, and 1 in a sparse 3D domain too (more than 2 cells of r_c/2 per particle, e.g. the wet
+collision's box around two grain shells: 3.0e8 such cells for 2e4 particles). Positions outside
+the grid box on a non-periodic axis are clamped into the edge cells: clamping is 1-Lipschitz on the
+cell index, so the search stays exact.
 Each step a per-particle list of the neighbours inside the kernel support 2h (fixed capacity,
 overflow checked) is built once and reused by every kernel-weighted pair loop, including every CG
 iteration. The pairwise force, whose range r_c is wider (3.4× as many partners in 3D) but which is
@@ -72,6 +74,12 @@ class NeighbourList:
         self.nn_kernel = ti.field(ti.i32, capacity)  # entries [0, nn_kernel) of row i: r < kernel_radius
         self.overflow = ti.field(ti.i32, ())
         self.max_count = ti.field(ti.i32, ())
+
+    @staticmethod
+    def grid_cells(lo, hi, radius: float, reach: int) -> int:
+        """Number of cells of edge ≥ radius/reach in the box [lo, hi]."""
+        length = np.asarray(hi, float) - np.asarray(lo, float)
+        return int(np.prod(np.maximum(np.floor(length / (radius / reach)).astype(int), 1).astype(float)))
 
     # -- geometry ---------------------------------------------------------------------------------
     @ti.func

@@ -22,6 +22,11 @@ from .pressure import PressureProjection
 from .timestep import TimeStep
 from .viscosity import VISCOSITY_MODELS
 
+# A step this much shorter than the state-independent limits means the state ran away (measured: a
+# non-wetting plate bridge whose pressure oscillated with doubling amplitude took dt from 3.7e-7 s to
+# 5e-14 s in 60 steps, then ran 2000 steps of garbage before a NaN stopped it).
+DT_COLLAPSE = 1e-3
+
 
 class SimulationBlewUp(RuntimeError):
     """The state became non-physical; the last good checkpoint (if any) is kept on disk."""
@@ -51,9 +56,11 @@ class Simulation:
         self.particles.set(x, kind, v=v, body=body, p=p)
         radius = max(params.rc, 2.0 * params.h)
         k_cap = params.max_neighbours or NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx)
+        # cells of r_c/2 in 3D unless the domain is sparse (measured: neighbours.py), r_c in 2D
+        dense = NeighbourList.grid_cells(params.domain_lo, params.domain_hi, radius, 2) <= 2 * capacity
         self.neighbours = NeighbourList(
             d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
-            kernel_radius=2.0 * params.h, max_neighbours=k_cap, reach=2 if d == 3 else 1,  # measured: neighbours.py
+            kernel_radius=2.0 * params.h, max_neighbours=k_cap, reach=2 if d == 3 and dense else 1,
             deterministic=ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64))
         self.gravity = ti.Vector.field(d, float, ())
         self.gravity[None] = params.gravity
@@ -230,6 +237,12 @@ class Simulation:
                 ob.fn(self)
 
     def _check_health(self) -> None:
+        fixed = self.timestep.fixed_min
+        if math.isfinite(fixed) and self.dt < DT_COLLAPSE * fixed:
+            raise FloatingPointError(
+                f"time step collapsed: dt = {self.dt:.3e} s (set by the {self.timestep.binding} limit; |u|max = "
+                f"{self.timestep.vmax:.3e} m/s, |p|max = {self.timestep.pmax:.3e} Pa) < {DT_COLLAPSE:g} x the "
+                f"viscous/capillary/gravity limit {fixed:.3e} s")
         if self.pressure.residual > 1e-2 and self.pressure.iterations >= self.params.cg_max_iter:
             raise FloatingPointError(f"pressure solve did not converge (residual {self.pressure.residual:.2e} "
                                      f"after {self.pressure.iterations} iterations)")

@@ -31,6 +31,8 @@ class TimeStep:
             "gravity": 0.25 * math.sqrt(h / g) if g > 0 else math.inf,
             "dt_max": params.dt_max / params.dt_safety,
         }
+        # the smallest state-independent limit [s] (viscous, capillary, gravity, dt_max), for the collapse test
+        self.fixed_min = min(self.fixed.values()) * params.dt_safety
         self.binding = ""
         self.vmax = 0.0
         self.pmax = 0.0

@@ -35,6 +35,8 @@ CI_TIMEOUT_S = 1500.0
 # map, cosine with Young's eq. 6). The rise moves by up to 1 % of h̄ when only the summation order changes
 # (three neighbour orders measured that day). Remove an entry when it passes: the marks are strict.
 _RUN = "ci run 2026-12-14 (CPU f64, jobs=2, wetting map)"
+_GAP = ("; the ci gap of 10 dx is 1.7 r_c; at w = 1.00 mm +15.9 / +7.8 / −9.3 % (not settled) at gap 14 / 20 / "
+        "28 dx (README, capillary rise)")
 XFAIL: dict[str, str] = {
     "contact_angle/smooth,theta0=30/theta_fit": f"{_RUN}: measured 40.1° vs 30.0°, tolerance ±5°",
     "contact_angle/smooth,theta0=30/theta_cap": f"{_RUN}: measured 39.1° vs 30.0°, tolerance ±5°",
@@ -45,9 +47,9 @@ XFAIL: dict[str, str] = {
     "contact_angle/cosine,theta0=60/theta_fit": f"{_RUN}: measured 87.6° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_cap": f"{_RUN}: measured 82.9° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=150/theta_cap": f"{_RUN}: measured 144.1° vs 150.0°, tolerance ±5°",
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RUN}: measured 3.665 mm vs 3.046 mm (+20.3 %), tolerance ±5 %",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RUN}: measured 2.488 mm vs 2.031 mm (+22.5 %), tolerance ±5 %",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RUN}: measured 1.910 mm vs 1.523 mm (+25.4 %), tolerance ±5 %",
+    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RUN}: measured 3.665 mm vs 3.046 mm (+20.3 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RUN}: measured 2.488 mm vs 2.031 mm (+22.5 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RUN}: measured 1.910 mm vs 1.523 mm (+25.4 %), tolerance ±5 %{_GAP}",
     "capillary_rise/w=1.00mm/theta_outer_meniscus": f"{_RUN}: measured 24.5° vs 30.0°, tolerance ±5°",
 }
 
@@ -96,6 +98,19 @@ def test_smoke_tier_runs(case, smoke):
     assert not bad, f"non-finite or missing measurements: {bad}"
     assert set(data["series"]) == {v["label"] for v in data["variants"]}
     assert outcome.data["param_hash"] == data["param_hash"]
+
+
+@pytest.mark.slow
+def test_every_case_builds_and_steps_at_ci(tmp_path):
+    """The cases that CI does not run at ci (their ci runs take 10+ minutes on one core) build their ci
+    geometry and take two steps: a ci-only failure (a 3D cell grid of r_c/2 over the collision's sparse
+    box exceeded the cell limit, 2026-12-14) would otherwise surface only in ``make reproduce``."""
+    cases = [c for c in _all_cases() if c not in CI_CASES]
+    outcomes = runner.execute(runner.plan(cases, "ci", {"max_steps": 2}), 2, "cpu", "f64", results_dir=tmp_path,
+                              log=None, timeout_s=CI_TIMEOUT_S)
+    for o in outcomes:
+        for v in o.data["variants"]:
+            assert v["ok"], f"{o.case}/ci/{v['label']} failed: {v['error_message']}\n{v['traceback']}"
 
 
 # -- ci: each tolerance its own test ---------------------------------------------------------------

@@ -1,9 +1,11 @@
 """Checkpoint and restart: a run stopped and resumed equals the uninterrupted run (CPU, 1e-10)."""
 
 import numpy as np
+import pytest
 
 from taichi_isph import scenarios
-from taichi_isph.simulation import Observer, Simulation
+from taichi_isph.io import load_checkpoint
+from taichi_isph.simulation import Observer, Simulation, SimulationBlewUp
 
 
 def _drop():
@@ -78,3 +80,28 @@ def test_grain_checkpoint_without_bodies_is_refused(ti_cpu, tmp_path):
     a.save_checkpoint(tmp_path / "g.npz")
     with pytest.raises(ValueError, match="rigid grains"):
         Simulation.from_checkpoint(tmp_path / "g.npz")
+
+
+def test_blow_up_stops_with_a_diagnostic_and_keeps_the_last_good_checkpoint(ti_cpu, tmp_path):
+    """A particle kicked to 1e5 m/s (an unphysical state, as a runaway makes) collapses the CFL step below
+    1e-3 × the capillary limit: the run stops at once, names the limit, and the checkpoint on disk is the
+    last one written before the kick."""
+    sim = _drop()
+    dt0 = 20 * 3.7e-7
+    t_kick = 6 * dt0
+    kicked = []
+
+    def kick(s):
+        if s.t >= t_kick and not kicked:
+            kicked.append(s.t)
+            v = s.particles.v.to_numpy()
+            v[0] = (1e5, 0.0)
+            s.particles.v.from_numpy(v)
+
+    with pytest.raises(SimulationBlewUp) as err:
+        sim.run(20 * dt0, [Observer(dt0, kick)], output_dir=tmp_path, checkpoint_every=2 * dt0, progress=False)
+    msg = str(err.value)
+    assert "time step collapsed" in msg and "cfl limit" in msg and "last good checkpoint kept" in msg
+    assert sim.t < kicked[0] + dt0  # stopped at the first step after the kick, not thousands later
+    arrays, meta = load_checkpoint(tmp_path / "checkpoint.npz")
+    assert meta["t"] <= kicked[0] and np.abs(arrays["v"]).max() < 10.0
