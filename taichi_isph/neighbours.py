@@ -41,7 +41,7 @@ class NeighbourList:
             raise ValueError(f"reach={reach} not allowed; allowed: 1, 2 or 3 cells per interaction radius")
         self.reach = int(reach)
         self.n_around = (2 * self.reach + 1) ** dim  # cells walked around each particle's own
-        ncell = np.maximum(np.floor(length / (radius / reach)).astype(int), 1)
+        ncell = self.grid_shape(lo, hi, radius, reach)
         for a in range(dim):
             if self.periodic[a] and ncell[a] < 2 * reach + 1:
                 raise ValueError(
@@ -76,10 +76,15 @@ class NeighbourList:
         self.max_count = ti.field(ti.i32, ())
 
     @staticmethod
-    def grid_cells(lo, hi, radius: float, reach: int) -> int:
-        """Number of cells of edge ≥ radius/reach in the box [lo, hi]."""
+    def grid_shape(lo, hi, radius: float, reach: int) -> np.ndarray:
+        """Cells per axis, each of edge ≥ radius/reach, in the box [lo, hi]."""
         length = np.asarray(hi, float) - np.asarray(lo, float)
-        return int(np.prod(np.maximum(np.floor(length / (radius / reach)).astype(int), 1).astype(float)))
+        return np.maximum(np.floor(length / (radius / reach)).astype(int), 1)
+
+    @staticmethod
+    def grid_cells(lo, hi, radius: float, reach: int) -> int:
+        """Number of cells of that grid."""
+        return int(np.prod(NeighbourList.grid_shape(lo, hi, radius, reach).astype(float)))
 
     # -- geometry ---------------------------------------------------------------------------------
     @ti.func
