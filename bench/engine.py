@@ -287,7 +287,7 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
     row.update(
         n=n, capacity=capacity, steps=k, wall_s=wall, first_step_s=t1, ms_per_step=1e3 * wall / k,
         particle_steps_per_s=n * k / wall, nn_mean=float(nn.mean()), nn_kernel_mean=float(nnk.mean()),
-        nn_kernel_max=int(nnk.max()), max_neighbours=sim.neighbours.max_neighbours,
+        nn_kernel_max=int(nnk.max()), neighbour_capacity=sim.neighbours.neighbour_capacity,
         cells=sim.neighbours.total_cells, cg_iterations_mean=float(np.mean(iters)),
         cg_iterations_min=int(min(iters)), cg_iterations_max=int(max(iters)), dt_s=sim.dt,
         dt_limit=sim.timestep.binding, field_bytes=total_bytes, bytes_per_particle=bpp,
@@ -316,14 +316,14 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
 
 def matvec_bytes(sim, n: int, fsize: int) -> int:
     """Compulsory memory traffic of one ``PressureProjection._cg_matvec`` (d ← z + βd, then q = A d): per solved
-    row solved_i (int32), z_i, d_i read and written, diag_i, nn_kernel_i (int32), q_i written; per kernel
-    neighbour nbr_ik (int32) and, with stored coefficients, B_ik; recomputing them instead reads x_i and
+    row solved_i (int32), z_i, d_i read and written, diag_i, row_start_i and nn_kernel_i (int32), q_i written;
+    per kernel neighbour nbr_k (int32) and, with stored coefficients, B_k; recomputing them instead reads x_i and
     kind_i (int32) per row. The gathers d_j (on the fly also x_j, kind_j) are counted as cache hits (each is
     read once in the streams above); write-allocate reads are not counted."""
     nnk = sim.neighbours.nn_kernel.to_numpy()[:n]
     solved = sim.pressure.solved.to_numpy()[:n].astype(bool)
     rows = int(solved.sum())
-    per_row = 4 + 4 + 5 * fsize + (0 if sim.pressure.stored else sim.params.dim * fsize + 4)
+    per_row = 4 + 4 + 4 + 5 * fsize + (0 if sim.pressure.stored else sim.params.dim * fsize + 4)
     per_nbr = 4 + (fsize if sim.pressure.stored else 0)
     return int(rows * per_row + int(nnk[solved].sum()) * per_nbr)
 

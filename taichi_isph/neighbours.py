@@ -9,9 +9,15 @@ and 1 in 2D, and 1 in a sparse 3D domain too (more than 2 cells of r_c/2 per par
 collision's box around two grain shells: 3.0e8 such cells for 2e4 particles). Positions outside
 the grid box on a non-periodic axis are clamped into the edge cells: clamping is 1-Lipschitz on the
 cell index, so the search stays exact.
-Each step a per-particle list of the neighbours inside the kernel support 2h (fixed capacity,
-overflow checked) is built once and reused by every kernel-weighted pair loop, including every CG
-iteration. The pairwise force, whose range r_c is wider (3.4× as many partners in 3D) but which is
+Each step the neighbours inside the kernel support 2h are listed once and reused by every
+kernel-weighted pair loop, including every CG iteration. The lists are stored compressed (CSR): row i
+holds ``nn_kernel[i]`` entries from ``row_start[i]`` on, its room sized by the previous step's count plus a
+small slack, so that one pass fills them; a row that outgrew its room makes the pass repeat with this
+step's counts. Measured against one padded row of fixed capacity per particle (2026-12-17, 2 threads, the
+PPE matrix–vector product over the same lists): 3D 1e4 5.4 → 1.2 ms, 3D 1e5 53 → 14 ms, 2D 1e4 0.56 →
+0.34 ms; the padded rows do not stream (each row is a short run between gaps). The store also needs
+30 % less memory: 309 entries per particle in 3D instead of 444 (the padded rows held 60 % headroom
+each; the CSR store holds 10 % on the mean plus the slack). The pairwise force, whose range r_c is wider (3.4× as many partners in 3D) but which is
 summed once per step, walks the cells instead (:meth:`NeighbourList.cell_range`): storing its
 partners cost 5.9 KB per particle in 3D, 60 % of the engine's memory.
 On the CPU the scatter is serialised so that the lists, and therefore every sum, are deterministic
@@ -27,9 +33,10 @@ import taichi as ti
 @ti.data_oriented
 class NeighbourList:
     def __init__(self, dim: int, capacity: int, lo, hi, periodic, radius: float, kernel_radius: float,
-                 max_neighbours: int, deterministic: bool, reach: int = 2):
+                 neighbour_capacity: int, deterministic: bool, reach: int = 2):
         """``radius``: the widest pair range walked through the cells; ``kernel_radius``: the range of the
-        stored lists, ≤ radius; ``max_neighbours``: their capacity per particle; ``reach``: cells per radius."""
+        stored lists, ≤ radius; ``neighbour_capacity``: list entries per particle (on the mean over
+        particles: the store holds capacity × neighbour_capacity); ``reach``: cells per radius."""
         self.dim = dim
         self.radius = float(radius)
         self.kernel_radius = float(kernel_radius)
@@ -63,15 +70,22 @@ class NeighbourList:
         if not 0.0 < self.kernel_radius <= self.radius:
             raise ValueError(
                 f"kernel_radius={kernel_radius} not allowed; allowed: 0 < kernel_radius <= radius={radius}")
-        self.max_neighbours = int(max_neighbours)
+        if neighbour_capacity < 1:
+            raise ValueError(f"neighbour_capacity={neighbour_capacity} not allowed; allowed: >= 1")
+        self.neighbour_capacity = int(neighbour_capacity)
+        self.entries = int(capacity) * self.neighbour_capacity  # CSR store size
+        # room per row beyond the previous step's count (a count changes by a few per step: |u| Δt ≤ h/4)
+        self.slack = max(4, math.ceil(0.04 * self.neighbour_capacity))
+        self.repeats = 0  # fill passes repeated because a row outgrew its room (diagnostics)
 
         self.cell_count = ti.field(ti.i32, total)
         self.cell_start = ti.field(ti.i32, total + 1)
         self.cell_fill = ti.field(ti.i32, total)
         self.particle_cell = ti.field(ti.i32, capacity)
         self.sorted = ti.field(ti.i32, capacity)
-        self.nbr = ti.field(ti.i32, (capacity, self.max_neighbours))
-        self.nn_kernel = ti.field(ti.i32, capacity)  # entries [0, nn_kernel) of row i: r < kernel_radius
+        self.row_start = ti.field(ti.i32, capacity + 1)
+        self.nn_kernel = ti.field(ti.i32, capacity)  # row i: nbr[row_start[i] : row_start[i] + nn_kernel[i]]
+        self.nbr = ti.field(ti.i32, self.entries)
         self.overflow = ti.field(ti.i32, ())
         self.max_count = ti.field(ti.i32, ())
 
@@ -170,25 +184,47 @@ class NeighbourList:
             start, end = self.cell_start[c], self.cell_start[c + 1]
         return start, end
 
+    @ti.func
+    def row(self, i):
+        """[start, end) in ``nbr`` of particle i's kernel neighbours: ``for k in range(*row)``, j = nbr[k]."""
+        start = self.row_start[i]
+        return start, start + self.nn_kernel[i]
+
     @ti.kernel
-    def _lists(self, x: ti.template(), n: ti.i32):
-        """One pass over the neighbouring cells: the neighbours inside the kernel radius."""
+    def _plan(self, n: ti.i32, slack: ti.i32) -> ti.i32:
+        """Row starts from the counts in ``nn_kernel`` plus ``slack`` each; returns the entries needed."""
+        ti.loop_config(serialize=True)
+        for i in range(n):
+            if i == 0:
+                self.row_start[0] = 0
+            self.row_start[i + 1] = self.row_start[i] + self.nn_kernel[i] + slack
+        return self.row_start[n]
+
+    @ti.kernel
+    def _lists(self, x: ti.template(), n: ti.i32, fill: ti.template()):
+        """One pass over the neighbouring cells: the neighbours inside the kernel radius, written into each
+        row's room (``fill``) or only counted; ``nn_kernel`` gets the count, ``overflow`` whether a row's
+        count exceeded its room."""
         rk2 = self.kernel_radius * self.kernel_radius
         for i in range(n):
             ci = self.cell_of(x[i])
+            start = self.row_start[i]
+            room = self.row_start[i + 1] - start
             nk = 0
             for k in range(self.n_around):
-                start, end = self.cell_range(ci, k)
-                for s in range(start, end):
+                c0, c1 = self.cell_range(ci, k)
+                for s in range(c0, c1):
                     j = self.sorted[s]
                     if j != i and self.disp(x[i], x[j]).norm_sqr() < rk2:
-                        if nk < self.max_neighbours:
-                            self.nbr[i, nk] = j
+                        if ti.static(fill):
+                            if nk < room:
+                                self.nbr[start + nk] = j
                         nk += 1
-            self.nn_kernel[i] = ti.min(nk, self.max_neighbours)
+            self.nn_kernel[i] = nk
             ti.atomic_max(self.max_count[None], nk)
-            if nk > self.max_neighbours:
-                self.overflow[None] = 1
+            if ti.static(fill):
+                if nk > room:
+                    self.overflow[None] = 1
 
     @ti.kernel
     def _count_within(self, x: ti.template(), n: ti.i32, out: ti.types.ndarray()):
@@ -212,7 +248,9 @@ class NeighbourList:
         return out
 
     def build(self, x, n: int) -> None:
-        self.overflow[None] = 0
+        """Cells by counting sort, then the kernel-neighbour rows in one pass, sized by the last counts
+        (a second pass, sized by this step's counts, where a row outgrew its room: the first build, a
+        restart, a local compression)."""
         self.max_count[None] = 0
         self._count(x, n)
         self._scan()
@@ -220,19 +258,33 @@ class NeighbourList:
             self._scatter_serial(n)
         else:
             self._scatter_parallel(n)
-        self._lists(x, n)
-        if self.overflow[None]:
+        self.overflow[None] = 0
+        if self._plan(n, self.slack) <= self.entries:
+            self._lists(x, n, True)
+            if not self.overflow[None]:
+                return
+        else:
+            self._lists(x, n, False)  # this step's counts
+        self.repeats += 1
+        needed = self._plan(n, self.slack)
+        if needed > self.entries:
+            needed = self._plan(n, 0)
+        if needed > self.entries:
             raise OverflowError(
-                f"neighbour list overflow: a particle has {self.max_count[None]} neighbours; allowed: "
-                f"<= max_neighbours={self.max_neighbours} (raise max_neighbours or check for clumping)")
+                f"neighbour list overflow: {needed} entries needed ({needed / max(n, 1):.1f} per particle, at "
+                f"most {self.max_count[None]}); allowed: <= {self.entries} (neighbour_capacity="
+                f"{self.neighbour_capacity} per particle; raise neighbour_capacity or check for clumping)")
+        self.overflow[None] = 0
+        self._lists(x, n, True)
 
     @staticmethod
     def estimate_capacity(dim: int, radius_over_dx: float) -> int:
-        """Neighbours of a lattice particle inside radius r, with 60 % headroom for compression."""
+        """List entries per particle: the lattice count inside radius r (a ball's volume in dx^dim) with
+        10 % headroom on the mean for compression, plus the rows' slack."""
         vol = math.pi * radius_over_dx**2 if dim == 2 else 4.0 / 3.0 * math.pi * radius_over_dx**3
-        return int(1.6 * vol) + 16
+        return math.ceil(1.1 * vol) + max(4, math.ceil(0.05 * vol))
 
     def to_numpy(self, n: int) -> list[np.ndarray]:
         """The stored (kernel-radius) neighbour index lists (for tests and observers)."""
-        nbr, nk = self.nbr.to_numpy()[:n], self.nn_kernel.to_numpy()[:n]
-        return [nbr[i, : nk[i]] for i in range(n)]
+        nbr, start, nk = self.nbr.to_numpy(), self.row_start.to_numpy()[:n], self.nn_kernel.to_numpy()[:n]
+        return [nbr[s : s + c] for s, c in zip(start, nk, strict=True)]

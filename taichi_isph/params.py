@@ -40,7 +40,7 @@ class SimParams:
     cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
     dt_safety: float = 1.0                    # multiplies every Δt limit (≤ 1 is stable by construction)
     dt_max: float = math.inf                  # optional hard cap on Δt [s]
-    max_neighbours: int = 0                   # kernel-support (r < 2h) list capacity (0: from the packing estimate)
+    neighbour_capacity: int = 0               # kernel-support (r < 2h) list entries per particle, mean (0: estimate)
     capacity: int = 0                         # particle capacity (0: the initial count)
     extra: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -78,6 +78,9 @@ class SimParams:
         _check("cfl", self.cfl, 0 < self.cfl <= 0.5, "0 < cfl <= 0.5")
         _check("dt_safety", self.dt_safety, 0 < self.dt_safety <= 4.0, "0 < dt_safety <= 4")
         _check("dt_max", self.dt_max, self.dt_max > 0, "dt_max > 0 s")
+        _check("neighbour_capacity", self.neighbour_capacity, self.neighbour_capacity >= 0,
+               "neighbour_capacity >= 0 (0: estimated)")
+        _check("capacity", self.capacity, self.capacity >= 0, "capacity >= 0 (0: the initial count)")
 
     # -- derived --------------------------------------------------------------------------------
     @property

@@ -7,6 +7,14 @@ LIQUID, WALL, BODY = 0, 1, 2
 KIND_NAMES = {LIQUID: "liquid", WALL: "wall", BODY: "body"}
 
 
+def upload(field, array) -> None:
+    """``field.from_numpy`` with the array cast to the field's dtype first (f32 runs: no implicit
+    f64 → f32 assignment in Taichi's copy kernel, and its precision warning)."""
+    from taichi.lang.util import to_numpy_type
+
+    field.from_numpy(np.ascontiguousarray(array, dtype=to_numpy_type(field.dtype)))
+
+
 @ti.data_oriented
 class Particles:
     """Fields (SI units); ``n`` live particles out of a fixed ``capacity``.
@@ -53,12 +61,12 @@ class Particles:
             return out
 
         self.n = n
-        self.x.from_numpy(pad(x, (self.dim,), np.float64))
-        self.v.from_numpy(pad(np.zeros_like(x) if v is None else v, (self.dim,), np.float64))
-        self.p.from_numpy(pad(np.zeros(n) if p is None else p, (), np.float64))
-        self.kind.from_numpy(pad(np.asarray(kind, dtype=np.int32), (), np.int32))
+        upload(self.x, pad(x, (self.dim,), np.float64))
+        upload(self.v, pad(np.zeros_like(x) if v is None else v, (self.dim,), np.float64))
+        upload(self.p, pad(np.zeros(n) if p is None else p, (), np.float64))
+        upload(self.kind, pad(np.asarray(kind, dtype=np.int32), (), np.int32))
         body = np.full(n, -1, dtype=np.int32) if body is None else np.asarray(body, dtype=np.int32)
-        self.body.from_numpy(pad(body, (), np.int32))
+        upload(self.body, pad(body, (), np.int32))
         self.v0.fill(0)
         self.a.fill(0)
         self.a_pf.fill(0)

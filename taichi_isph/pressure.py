@@ -69,7 +69,7 @@ class PressureProjection:
         # recomputed from the positions in every product: 8 bytes per neighbour (3.6 KB per particle in 3D)
         # against a few flops per neighbour
         self.stored = params.ppe_coefficients == "stored"
-        self.B = ti.field(float, (cap, neighbours.max_neighbours) if self.stored else (1, 1))
+        self.B = ti.field(float, neighbours.entries if self.stored else 1)
         # pressure-gradient acceleration of BODY particles from their liquid neighbours [m/s²]: the exact
         # reaction of the liquid's, summed into the force on a rigid grain (rigid.py)
         self.a_body = ti.Vector.field(self.dim, float, cap)
@@ -90,8 +90,9 @@ class PressureProjection:
         nb = self.nb
         for i in range(n):
             s = self.mass * kernels.w(0.0, self.h, self.a_d)
-            for k in range(nb.nn_kernel[i]):
-                j = nb.nbr[i, k]
+            k0, k1 = nb.row(i)
+            for k in range(k0, k1):
+                j = nb.nbr[k]
                 s += self.mass * kernels.w(nb.disp(x[i], x[j]).norm(), self.h, self.a_d)
             self.ps.rho[i] = s
 
@@ -105,8 +106,9 @@ class PressureProjection:
         for i in range(n):
             solved = 1 if kind[i] == LIQUID else 0
             if kind[i] != LIQUID:
-                for k in range(nb.nn_kernel[i]):
-                    if kind[nb.nbr[i, k]] == LIQUID:
+                k0, k1 = nb.row(i)
+                for k in range(k0, k1):
+                    if kind[nb.nbr[k]] == LIQUID:
                         solved = 1
             self.solved[i] = solved
             if not solved:
@@ -115,28 +117,30 @@ class PressureProjection:
             diag, rhs = 0.0, 0.0
             if kind[i] == LIQUID:
                 div = 0.0
-                for k in range(nb.nn_kernel[i]):
-                    j = nb.nbr[i, k]
+                k0, k1 = nb.row(i)
+                for k in range(k0, k1):
+                    j = nb.nbr[k]
                     r_ij = nb.disp(x[i], x[j])
                     r = r_ij.norm()
                     grad = kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
                     bij = self.coef(r_ij)
                     if ti.static(self.stored):
-                        self.B[i, k] = bij
+                        self.B[k] = bij
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
                 rhs = -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
                 diag = ti.max(diag, self.a_full)
             elif self.solved[i]:
-                for k in range(nb.nn_kernel[i]):
-                    j = nb.nbr[i, k]
+                k0, k1 = nb.row(i)
+                for k in range(k0, k1):
+                    j = nb.nbr[k]
                     bij = 0.0
                     if kind[j] == LIQUID:
                         r_wj = nb.disp(x[i], x[j])
                         bij = self.coef(r_wj)
                         rhs += bij * self.rho0 * (g[None] + self.ps.a_pf[j] - self.ps.a_w[i]).dot(r_wj)
                     if ti.static(self.stored):
-                        self.B[i, k] = bij
+                        self.B[k] = bij
                     diag += bij
             else:
                 diag = 1.0
@@ -151,10 +155,11 @@ class PressureProjection:
         x, kind = ti.static(self.ps.x, self.ps.kind)
         nb = self.nb
         s = self.diag[i] * src[i]
-        for k in range(nb.nn_kernel[i]):
-            j = nb.nbr[i, k]
+        k0, k1 = nb.row(i)
+        for k in range(k0, k1):
+            j = nb.nbr[k]
             if ti.static(self.stored):
-                s -= self.B[i, k] * src[j]
+                s -= self.B[k] * src[j]
             elif kind[i] == LIQUID or kind[j] == LIQUID:
                 s -= self.coef(nb.disp(x[i], x[j])) * src[j]
         return s
@@ -233,16 +238,18 @@ class PressureProjection:
         for i in range(n):
             if kind[i] == LIQUID:
                 acc = ti.Vector.zero(float, self.dim)
-                for k in range(nb.nn_kernel[i]):
-                    j = nb.nbr[i, k]
+                k0, k1 = nb.row(i)
+                for k in range(k0, k1):
+                    j = nb.nbr[k]
                     r_ij = nb.disp(x[i], x[j])
                     r = r_ij.norm()
                     acc -= c * (p[i] + p[j]) * kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
                 self.ps.v[i] += dt * acc
             elif kind[i] == BODY:
                 acc = ti.Vector.zero(float, self.dim)
-                for k in range(nb.nn_kernel[i]):
-                    j = nb.nbr[i, k]
+                k0, k1 = nb.row(i)
+                for k in range(k0, k1):
+                    j = nb.nbr[k]
                     if kind[j] == LIQUID:
                         r_ij = nb.disp(x[i], x[j])
                         r = r_ij.norm()

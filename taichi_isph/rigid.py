@@ -68,7 +68,7 @@ import numpy as np
 import taichi as ti
 
 from . import geometry
-from .particles import BODY
+from .particles import BODY, upload
 
 
 @dataclass(frozen=True)
@@ -296,26 +296,26 @@ class RigidBodies:
         self.plane_normal = ti.field(vec, npl)
         self.n_planes = len(self.planes)
         if self.n_members:
-            self.members.from_numpy(members)
-            self.r0.from_numpy(s["x"][members] - centres[ids])
-        self.x_cm.from_numpy(centres)
-        self.u.from_numpy(vel)
-        self.omega.from_numpy(omg)
+            upload(self.members, members)
+            upload(self.r0, s["x"][members] - centres[ids])
+        upload(self.x_cm, centres)
+        upload(self.u, vel)
+        upload(self.omega, omg)
         self.theta.fill(0.0)
-        self.quat.from_numpy(np.tile([1.0, 0.0, 0.0, 0.0], (nb, 1)))
-        self.mass.from_numpy(np.array([g.mass for g in self.grains]))
-        self.m_stab.from_numpy(np.array([self.added_mass * params.rho0 * g.volume for g in self.grains]))
+        upload(self.quat, np.tile([1.0, 0.0, 0.0, 0.0], (nb, 1)))
+        upload(self.mass, np.array([g.mass for g in self.grains]))
+        upload(self.m_stab, np.array([self.added_mass * params.rho0 * g.volume for g in self.grains]))
         self.a_prev.fill(0)
         self.a_filt.fill(0)
         self.alpha_filt.fill(0)
         self.wall_accel[None] = self.wall_acceleration
-        self.inertia.from_numpy(np.array([g.inertia for g in self.grains]))
-        self.radius.from_numpy(np.array([g.radius for g in self.grains]))
-        self.fixed.from_numpy(np.array([int(g.fixed) for g in self.grains], np.int32))
+        upload(self.inertia, np.array([g.inertia for g in self.grains]))
+        upload(self.radius, np.array([g.radius for g in self.grains]))
+        upload(self.fixed, np.array([int(g.fixed) for g in self.grains], np.int32))
         self._upload_contacts()
         if self.planes:
-            self.plane_point.from_numpy(np.array([p for p, _ in self.planes]))
-            self.plane_normal.from_numpy(np.array([n for _, n in self.planes]))
+            upload(self.plane_point, np.array([p for p, _ in self.planes]))
+            upload(self.plane_normal, np.array([n for _, n in self.planes]))
         self.force.fill(0)
         self.torque.fill(0)
         self.f_contact.fill(0)
@@ -340,10 +340,10 @@ class RigidBodies:
         self._upload_contacts()
 
     def _upload_contacts(self) -> None:
-        self.k_pair.from_numpy(self._pair_k)
-        self.g_pair.from_numpy(self._pair_g)
-        self.k_plane.from_numpy(self._plane_k)
-        self.g_plane.from_numpy(self._plane_g)
+        upload(self.k_pair, self._pair_k)
+        upload(self.g_pair, self._pair_g)
+        upload(self.k_plane, self._plane_k)
+        upload(self.g_plane, self._plane_g)
 
     # -- checkpoints ------------------------------------------------------------------------------
     _STATE = ("x_cm", "u", "omega", "theta", "quat", "a_prev", "a_filt", "alpha_filt", "fixed", "r0", "members")
@@ -368,7 +368,7 @@ class RigidBodies:
             raise ValueError(f"checkpoint holds {nb} grains with other body particles; allowed: the "
                              f"{self.n_bodies} grains of the original run, built the same way")
         for k in self._STATE:
-            getattr(self, k).from_numpy(np.asarray(arrays[f"grain_{k}"]))
+            upload(getattr(self, k), np.asarray(arrays[f"grain_{k}"]))
         fixed = np.asarray(arrays["grain_fixed"]).astype(bool)
         self.grains = [dataclasses.replace(g, fixed=bool(f)) for g, f in zip(self.grains, fixed, strict=True)]
         self._pair_k, self._pair_g, self._plane_k, self._plane_g, self.contact_time = self._contact_coefficients()

@@ -55,12 +55,12 @@ class Simulation:
         self.particles = Particles(d, capacity)
         self.particles.set(x, kind, v=v, body=body, p=p)
         radius = max(params.rc, 2.0 * params.h)
-        k_cap = params.max_neighbours or NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx)
+        k_cap = params.neighbour_capacity or NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx)
         # cells of r_c/2 in 3D unless the domain is sparse (measured: neighbours.py), r_c in 2D
         dense = NeighbourList.grid_cells(params.domain_lo, params.domain_hi, radius, 2) <= 2 * capacity
         self.neighbours = NeighbourList(
             d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
-            kernel_radius=2.0 * params.h, max_neighbours=k_cap, reach=2 if d == 3 and dense else 1,
+            kernel_radius=2.0 * params.h, neighbour_capacity=k_cap, reach=2 if d == 3 and dense else 1,
             deterministic=ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64))
         self.gravity = ti.Vector.field(d, float, ())
         self.gravity[None] = params.gravity

@@ -33,8 +33,9 @@ class _PairViscosity:
         for i in range(n):
             if kind[i] != WALL:  # liquid and body particles (fixed walls need no force)
                 acc = ti.Vector.zero(float, x.n)
-                for k in range(nb.nn_kernel[i]):
-                    j = nb.nbr[i, k]
+                k0, k1 = nb.row(i)
+                for k in range(k0, k1):
+                    j = nb.nbr[k]
                     if kind[i] == LIQUID or kind[j] == LIQUID:
                         r_ij = nb.disp(x[i], x[j])
                         acc += self.pair(r_ij, v[i] - v[j])

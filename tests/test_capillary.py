@@ -86,7 +86,7 @@ def test_pairwise_and_viscous_forces_conserve_momentum(ti_cpu, profile, viscosit
     v = rng.normal(0, 0.1, size=(n, 2))
     p = SimParams(dim=2, dx=dx, profile=profile, viscosity=viscosity, theta_deg=60.0, gravity=(0.0, 0.0),
                   domain_hi=(40 * dx, 40 * dx),
-                  max_neighbours=600)
+                  neighbour_capacity=600)
     sim = Simulation(p, x, kind, v=v)
     sim.neighbours.build(sim.particles.x, n)
     sim.particles.a.fill(0)

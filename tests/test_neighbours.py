@@ -56,7 +56,7 @@ def test_points_outside_open_box_are_still_found(ti_cpu):
 
 def test_overflow_raises_clear_error(ti_cpu):
     pts = np.random.default_rng(0).uniform(0, 0.05, size=(50, 2))
-    with pytest.raises(OverflowError, match="max_neighbours=8"):
+    with pytest.raises(OverflowError, match="neighbour_capacity=8"):
         _search(pts, [0, 0], [1, 1], [False, False], 0.1, 0.1, cap=8)
 
 
@@ -76,3 +76,27 @@ def test_parallel_scatter_finds_the_same_sets(ti_cpu):
     _, a = _search(pts, np.zeros(3), np.ones(3), [True, False, True], 0.12, 0.08, deterministic=True)
     _, b = _search(pts, np.zeros(3), np.ones(3), [True, False, True], 0.12, 0.08, deterministic=False)
     assert all(set(u.tolist()) == set(v.tolist()) for u, v in zip(a, b, strict=True))
+
+
+def test_rows_that_outgrow_their_room_are_refilled(ti_cpu):
+    """The CSR rows are sized by the previous build's counts plus a slack: after the points crowd together
+    (every count grows past that slack) the build repeats its pass and the lists stay exact."""
+    import taichi as ti
+
+    rng = np.random.default_rng(3)
+    n, rk = 800, 0.06
+    pts = rng.uniform(0, 1, size=(n, 2))
+    x = ti.Vector.field(2, float, n)
+    x.from_numpy(pts)
+    nl = NeighbourList(2, n, [0, 0], [1, 1], [False, False], 0.1, rk, 60, True, reach=1)
+    nl.build(x, n)
+    assert nl.repeats == 1  # the first build has no counts to size the rows by
+    nl.build(x, n)
+    assert nl.repeats == 1  # unchanged positions fit the rows they sized
+    crowded = 0.5 + 0.6 * (pts - 0.5)  # 2.8x the density: counts grow far beyond the slack
+    x.from_numpy(crowded)
+    nl.build(x, n)
+    assert nl.repeats == 2
+    tree = cKDTree(crowded)
+    for i, row in enumerate(nl.to_numpy(n)):
+        assert sorted(row.tolist()) == sorted(set(tree.query_ball_point(crowded[i], rk - 1e-12)) - {i})
