@@ -17,9 +17,10 @@ step's counts. Measured against one padded row of fixed capacity per particle (2
 PPE matrix–vector product over the same lists): 3D 1e4 5.4 → 1.2 ms, 3D 1e5 53 → 14 ms, 2D 1e4 0.56 →
 0.34 ms; the padded rows do not stream (each row is a short run between gaps). The store also needs
 30 % less memory: 309 entries per particle in 3D instead of 444 (the padded rows held 60 % headroom
-each; the CSR store holds 10 % on the mean plus the slack). The pairwise force, whose range r_c is wider (3.4× as many partners in 3D) but which is
-summed once per step, walks the cells instead (:meth:`NeighbourList.cell_range`): storing its
-partners cost 5.9 KB per particle in 3D, 60 % of the engine's memory.
+each; the CSR store holds 10 % on the mean plus the slack). The pairwise force, whose range r_c is wider
+(3.4× as many partners in 3D) but which is summed once per step, walks the cells instead
+(:meth:`NeighbourList.cell_range`): storing its partners cost 5.9 KB per particle in 3D, 60 % of the
+engine's memory.
 On the CPU the scatter is serialised so that the lists, and therefore every sum, are deterministic
 (bit-identical restarts).
 """
