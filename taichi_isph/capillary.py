@@ -211,10 +211,44 @@ class PairwiseForce:
             f = s * self.profile.shape_ti(r / self.rc) / r * r_ij
         return f
 
+    @property
+    def active(self) -> bool:
+        """False with s_ll = s_sl = 0 (no surface tension): the force is zero and needs no walk."""
+        return not (self.strengths.s_ll == 0.0 and self.strengths.s_sl == 0.0)
+
+    # -- the pair sum inside the neighbour walk (NeighbourList.build(x, n, pair=self)) -------------
+    @property
+    def range(self) -> float:
+        return self.rc
+
+    @ti.func
+    def pair(self, i, j, r_ij):
+        """F_ij for a pair closer than r_c (the walk tests the range)."""
+        return self._pair(i, j, r_ij, self.s_ll[None], self.s_sl[None])
+
+    @ti.func
+    def store(self, i, f):
+        self.ps.a_pf[i] = f * self.inv_m
+
+    @ti.kernel
+    def _apply(self, n: ti.i32):
+        for i in range(n):
+            self.ps.a[i] += self.ps.a_pf[i]
+
+    def apply(self, n: int) -> None:
+        """a_i += a_pf_i, the force summed in the last neighbour build (``build(x, n, pair=self)``; the
+        Simulation's step: one cell walk for the lists and the force), or zero when not ``active``."""
+        if not self.active:
+            self.ps.a_pf.fill(0.0)
+            return
+        self._apply(n)
+
+    # -- standalone ----------------------------------------------------------------------------------
     def add(self, n: int) -> None:
-        """a_i += Σ_j s_ij f(r/r_c) r̂_ij / m;  a_pf_i = the same term alone. With s_ll = s_sl = 0 (no surface
-        tension) the force is zero and the r_c cell walk, a quarter of a 3D step, is skipped."""
-        if self.strengths.s_ll == 0.0 and self.strengths.s_sl == 0.0:
+        """a_i += Σ_j s_ij f(r/r_c) r̂_ij / m;  a_pf_i = the same term alone, by its own walk of the cells
+        (after a neighbour build without ``pair``). With s_ll = s_sl = 0 (no surface tension) the force is zero
+        and the walk is skipped."""
+        if not self.active:
             self.ps.a_pf.fill(0.0)
             return
         self._add(n)

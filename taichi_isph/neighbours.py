@@ -17,10 +17,11 @@ step's counts. Measured against one padded row of fixed capacity per particle (2
 PPE matrix–vector product over the same lists): 3D 1e4 5.4 → 1.2 ms, 3D 1e5 53 → 14 ms, 2D 1e4 0.56 →
 0.34 ms; the padded rows do not stream (each row is a short run between gaps). The store also needs
 30 % less memory: 309 entries per particle in 3D instead of 444 (the padded rows held 60 % headroom
-each; the CSR store holds 10 % on the mean plus the slack). The pairwise force, whose range r_c is wider
-(3.4× as many partners in 3D) but which is summed once per step, walks the cells instead
-(:meth:`NeighbourList.cell_range`): storing its partners cost 5.9 KB per particle in 3D, 60 % of the
-engine's memory.
+each; the CSR store holds 10 % on the mean plus the slack).
+The pairwise force, whose range r_c is wider (3.4× as many partners in 3D) but which is summed once per
+step, is not listed (storing its partners cost 5.9 KB per particle in 3D, 60 % of the engine's memory): it
+is summed in the same walk of the cells that builds the lists (``build(x, n, pair)``), one walk instead of
+two.
 On the CPU the scatter is serialised so that the lists, and therefore every sum, are deterministic
 (bit-identical restarts).
 """
@@ -202,30 +203,42 @@ class NeighbourList:
         return self.row_start[n]
 
     @ti.kernel
-    def _lists(self, x: ti.template(), n: ti.i32, fill: ti.template()):
+    def _lists(self, x: ti.template(), n: ti.i32, fill: ti.template(), summed: ti.template(),
+               pair: ti.template()):
         """One pass over the neighbouring cells: the neighbours inside the kernel radius, written into each
         row's room (``fill``) or only counted; ``nn_kernel`` gets the count, ``overflow`` whether a row's
-        count exceeded its room."""
+        count exceeded its room. ``summed``: also a pair sum over the same walk by ``pair``, the wider range
+        ``pair.range`` included (the pairwise force, capillary.PairwiseForce: one walk of the cells instead
+        of two)."""
         rk2 = self.kernel_radius * self.kernel_radius
         for i in range(n):
             ci = self.cell_of(x[i])
             start = self.row_start[i]
             room = self.row_start[i + 1] - start
             nk = 0
+            acc = ti.Vector.zero(float, self.dim)
             for k in range(self.n_around):
                 c0, c1 = self.cell_range(ci, k)
                 for s in range(c0, c1):
                     j = self.sorted[s]
-                    if j != i and self.disp(x[i], x[j]).norm_sqr() < rk2:
-                        if ti.static(fill):
-                            if nk < room:
-                                self.nbr[start + nk] = j
-                        nk += 1
+                    r_ij = self.disp(x[i], x[j])
+                    r2 = r_ij.norm_sqr()
+                    if j != i:
+                        if r2 < rk2:
+                            if ti.static(fill):
+                                if nk < room:
+                                    self.nbr[start + nk] = j
+                            nk += 1
+                        if ti.static(summed):
+                            if r2 < pair.range * pair.range:
+                                acc += pair.pair(i, j, r_ij)
             self.nn_kernel[i] = nk
             ti.atomic_max(self.max_count[None], nk)
             if ti.static(fill):
                 if nk > room:
                     self.overflow[None] = 1
+            if ti.static(summed):
+                pair.store(i, acc)
 
     @ti.kernel
     def _count_within(self, x: ti.template(), n: ti.i32, out: ti.types.ndarray()):
@@ -248,10 +261,10 @@ class NeighbourList:
         self._count_within(x, n, out)
         return out
 
-    def build(self, x, n: int) -> None:
+    def build(self, x, n: int, pair=None) -> None:
         """Cells by counting sort, then the kernel-neighbour rows in one pass, sized by the last counts
         (a second pass, sized by this step's counts, where a row outgrew its room: the first build, a
-        restart, a local compression)."""
+        restart, a local compression). ``pair``: a pair sum computed in the same walk (see ``_lists``)."""
         self.max_count[None] = 0
         self._count(x, n)
         self._scan()
@@ -261,11 +274,11 @@ class NeighbourList:
             self._scatter_parallel(n)
         self.overflow[None] = 0
         if self._plan(n, self.slack) <= self.entries:
-            self._lists(x, n, True)
+            self._lists(x, n, True, pair is not None, pair)
             if not self.overflow[None]:
                 return
         else:
-            self._lists(x, n, False)  # this step's counts
+            self._lists(x, n, False, False, None)  # this step's counts
         self.repeats += 1
         needed = self._plan(n, self.slack)
         if needed > self.entries:
@@ -276,7 +289,7 @@ class NeighbourList:
                 f"most {self.max_count[None]}); allowed: <= {self.entries} (neighbour_capacity="
                 f"{self.neighbour_capacity} per particle; raise neighbour_capacity or check for clumping)")
         self.overflow[None] = 0
-        self._lists(x, n, True)
+        self._lists(x, n, True, pair is not None, pair)
 
     @staticmethod
     def estimate_capacity(dim: int, radius_over_dx: float) -> int:

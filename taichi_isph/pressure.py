@@ -142,6 +142,11 @@ class PressureProjection:
                     if ti.static(self.stored):
                         self.B[k] = bij
                     diag += bij
+                if diag <= 0.0:
+                    # liquid only at the support's edge, where B_wf rounds to 0 in f32: no coupling, not solved
+                    self.solved[i] = 0
+                    self.ps.p[i] = 0.0
+                    rhs, diag = 0.0, 1.0
             else:
                 diag = 1.0
             self.b[i] = rhs

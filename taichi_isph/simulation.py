@@ -90,11 +90,12 @@ class Simulation:
         """One projection step (physics.md §4)."""
         n = self.n
         dt = self.timestep.limit(n)
-        self.neighbours.build(self.particles.x, n)        # neighbours at x^n
+        pair = self.capillary if self.capillary.active else None
+        self.neighbours.build(self.particles.x, n, pair)   # neighbours at x^n; pairwise force eq. 3 → a_pf
         self.pressure.density(n)                           # ρ_i for the density-invariance term
         self._gravity(n)                                   # a = g
         self.viscosity.add(n)                              # + viscosity (Morris: eq. 2)
-        self.capillary.add(n)                              # + pairwise force, eq. 3
+        self.capillary.apply(n)                            # + pairwise force
         self._predict(n, dt)                               # u* = u^n + Δt a
         self.pressure.solve(dt, n, self.gravity)           # PPE with free-surface diagonal and wall rows
         self.pressure.correct(n, dt)                       # u^{n+1} = u* − Δt ∇p/ρ

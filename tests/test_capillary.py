@@ -105,3 +105,30 @@ def test_pairwise_and_viscous_forces_conserve_momentum(ti_cpu, profile, viscosit
         torque = m * np.sum(x[:, 0] * a[:, 1] - x[:, 1] * a[:, 0])
         scale = m * np.abs(a).sum()
     assert abs(torque) < 1e-12 * scale * 40 * dx
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_force_summed_in_the_neighbour_walk_equals_its_own_walk(ti_cpu, dim):
+    """Simulation.step sums the pairwise force inside the neighbour build (one cell walk for both); it is
+    bit-identical to PairwiseForce.add's own walk (same cells, same order), liquid and body particles."""
+    from taichi_isph.simulation import Simulation
+
+    rng = np.random.default_rng(5 + dim)
+    dx, side = 1e-5, (24 if dim == 2 else 12)
+    n = 500 if dim == 2 else 1200
+    x = rng.uniform(0, side * dx, size=(n, dim)) + 7 * dx
+    kind = np.where(rng.uniform(size=n) < 0.2, BODY, LIQUID).astype(np.int32)
+    p = SimParams(dim=dim, dx=dx, theta_deg=60.0, gravity=(0.0,) * dim, domain_hi=((side + 14) * dx,) * dim,
+                  periodic=(False,) * dim, domain_lo=(0.0,) * dim, neighbour_capacity=800)
+    sim = Simulation(p, x, kind)
+    sim.neighbours.build(sim.particles.x, n)
+    sim.particles.a.fill(0)
+    sim.capillary.add(n)
+    own = sim.particles.a_pf.to_numpy()[:n]
+    assert np.abs(own).max() > 0
+    sim.particles.a_pf.fill(0)
+    sim.neighbours.build(sim.particles.x, n, sim.capillary)
+    np.testing.assert_array_equal(sim.particles.a_pf.to_numpy()[:n], own)
+    sim.particles.a.fill(0)
+    sim.capillary.apply(n)
+    np.testing.assert_array_equal(sim.particles.a.to_numpy()[:n], own)
