@@ -79,6 +79,7 @@ class NeighbourList:
         # room per row beyond the previous step's count (a count changes by a few per step: |u| Δt ≤ h/4)
         self.slack = max(4, math.ceil(0.04 * self.neighbour_capacity))
         self.repeats = 0  # fill passes repeated because a row outgrew its room (diagnostics)
+        self.used = 0  # entries the rows of the last build occupy (their room)
 
         self.cell_count = ti.field(ti.i32, total)
         self.cell_start = ti.field(ti.i32, total + 1)
@@ -273,7 +274,8 @@ class NeighbourList:
         else:
             self._scatter_parallel(n)
         self.overflow[None] = 0
-        if self._plan(n, self.slack) <= self.entries:
+        self.used = self._plan(n, self.slack)
+        if self.used <= self.entries:
             self._lists(x, n, True, pair is not None, pair)
             if not self.overflow[None]:
                 return
@@ -289,6 +291,7 @@ class NeighbourList:
                 f"most {self.max_count[None]}); allowed: <= {self.entries} (neighbour_capacity="
                 f"{self.neighbour_capacity} per particle; raise neighbour_capacity or check for clumping)")
         self.overflow[None] = 0
+        self.used = needed
         self._lists(x, n, True, pair is not None, pair)
 
     @staticmethod

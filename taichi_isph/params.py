@@ -35,6 +35,7 @@ class SimParams:
     periodic: tuple[bool, ...] = (False, False)
     cg_tol: float = 1.0e-6                    # relative residual of the pressure solve
     cg_max_iter: int = 500
+    cg_serial_entries: int = 500_000          # PPE solved in one serial kernel up to this many neighbour entries
     ppe_coefficients: str = "stored"          # B_ij "stored" per step, or "on_the_fly" (−3.6 KB/particle in 3D)
     density_relax: float = 0.05               # compression-only density-invariance weight (physics.md §4)
     cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
@@ -72,6 +73,8 @@ class SimParams:
         _check("viscosity", self.viscosity, self.viscosity in ("morris", "monaghan"), "'morris' or 'monaghan'")
         _check("cg_tol", self.cg_tol, 0 < self.cg_tol < 1, "0 < cg_tol < 1")
         _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")
+        _check("cg_serial_entries", self.cg_serial_entries, self.cg_serial_entries >= 0,
+               "cg_serial_entries >= 0 (0: never serial)")
         _check("ppe_coefficients", self.ppe_coefficients, self.ppe_coefficients in ("stored", "on_the_fly"),
                "'stored' or 'on_the_fly'")
         _check("density_relax", self.density_relax, 0 <= self.density_relax <= 1, "0 <= density_relax <= 1")

@@ -75,6 +75,7 @@ class PressureProjection:
         self.a_body = ti.Vector.field(self.dim, float, cap)
         self.iterations = 0
         self.residual = 0.0
+        self.serial_cg_entries = params.cg_serial_entries
 
     # -- B_ij -------------------------------------------------------------------------------------
     @ti.func
@@ -211,9 +212,70 @@ class PressureProjection:
                 rr += self.r[i] * self.r[i]
         return ti.Vector([rz, rr])
 
+    @ti.kernel
+    def _cg_serial(self, n: ti.i32, tol: float, max_iter: ti.i32) -> ti.types.vector(2, float):
+        """The whole Jacobi-PCG solve (the loop of :meth:`solve`) in one serial task: no kernel launch and no
+        thread-pool dispatch per iteration, which cost more than the work itself for small systems
+        (SimParams.cg_serial_entries). Returns (iterations, relative residual)."""
+        it, rel = 0, 0.0
+        ti.loop_config(serialize=True)
+        for _ in range(1):  # one serial task: every loop below is nested, so serial too
+            rz, bb = 0.0, 0.0
+            for i in range(n):
+                if self.solved[i]:
+                    res = self.b[i] - self._apply(self.ps.p, i)
+                    self.r[i] = res
+                    self.z[i] = res / self.diag[i]
+                    self.d[i] = self.z[i]
+                    rz += res * self.z[i]
+                    bb += self.b[i] * self.b[i]
+                else:
+                    self.r[i] = 0.0
+                    self.z[i] = 0.0
+                    self.d[i] = 0.0
+            bnorm = ti.max(ti.sqrt(bb), 1e-30)
+            beta = 0.0
+            while it < max_iter:
+                for i in range(n):
+                    if self.solved[i]:
+                        self.d[i] = self.z[i] + beta * self.d[i]
+                dq = 0.0
+                for i in range(n):
+                    if self.solved[i]:
+                        self.q[i] = self._apply(self.d, i)
+                        dq += self.d[i] * self.q[i]
+                if dq <= 0.0:
+                    break
+                alpha = rz / dq
+                rz_new, rr = 0.0, 0.0
+                for i in range(n):
+                    if self.solved[i]:
+                        self.ps.p[i] += alpha * self.d[i]
+                        self.r[i] -= alpha * self.q[i]
+                        self.z[i] = self.r[i] / self.diag[i]
+                        rz_new += self.r[i] * self.z[i]
+                        rr += self.r[i] * self.r[i]
+                it += 1
+                rel = ti.sqrt(rr) / bnorm
+                if rel <= tol:
+                    break
+                beta = rz_new / rz
+                rz = rz_new
+        return ti.Vector([ti.cast(it, float), rel])
+
     def solve(self, dt: float, n: int, gravity) -> None:
-        """Assemble and solve the PPE with the wall pressures; p warm-starts from the previous step."""
+        """Assemble and solve the PPE with the wall pressures; p warm-starts from the previous step. Systems
+        of at most ``cg_serial_entries`` kernel-neighbour entries run the solve as one serial kernel, larger
+        ones as two parallel kernels per CG iteration with the scalars on the host. Measured on this 2-core
+        VM (2026-12-17, 2 threads, ms per step, serial vs parallel): a 2D sessile drop of 1,160 particles
+        (5.1e4 entries) 10.9 vs 37.7, 2D drops of 2e3 / 1e4 / 3e4 particles (9.3e4 / 4.9e5 / 1.5e6 entries)
+        12.8 vs 28.6, 42 vs 67, 192 vs 202; 3D drops of 4e3 / 1e4 (8.5e5 / 2.2e6) 59 vs 53, 154 vs 154:
+        a parallel loop's dispatch there costs 0.1–0.3 ms, two per iteration."""
         self._assemble(n, dt, gravity)
+        if self.nb.used <= self.serial_cg_entries:
+            it, rel = self._cg_serial(n, self.tol, self.max_iter)
+            self.iterations, self.residual = int(it), float(rel)
+            return
         rz, bb = self._cg_init(n)
         bnorm = max(np.sqrt(bb), 1e-300)
         it, rnorm = 0, np.sqrt(max(rz, 0.0))

@@ -21,3 +21,26 @@ def test_on_the_fly_coefficients_match_stored(ti_cpu, dim):
     assert scale > 0
     assert np.abs(a["p"] - b["p"]).max() <= 1e-9 * scale
     assert np.abs(a["v"] - b["v"]).max() <= 1e-9 * max(np.abs(a["v"]).max(), 1e-30)
+
+
+def test_serial_solve_equals_the_parallel_one(ti_cpu):
+    """A small system solves the PPE in one serial kernel (SimParams.cg_serial_entries), a large one as
+    parallel kernels per CG iteration: the same Jacobi-PCG, so the same iterations and pressures to
+    round-off (only the order of the reductions differs)."""
+    from taichi_isph.particles import upload
+
+    sim, _ = scenarios.sessile_drop(60.0, radius_dx=12)
+    for _ in range(5):
+        sim.step()
+    n, pr = sim.n, sim.pressure
+    p0 = sim.particles.p.to_numpy()
+    out = {}
+    for mode, entries in (("serial", 10**12), ("parallel", 0)):
+        upload(sim.particles.p, p0)
+        pr.serial_cg_entries = entries
+        pr.solve(sim.dt, n, sim.gravity)
+        out[mode] = (pr.iterations, pr.residual, sim.particles.p.to_numpy()[:n])
+    (it_s, res_s, p_s), (it_p, res_p, p_p) = out["serial"], out["parallel"]
+    assert it_s > 3 and abs(it_s - it_p) <= 1
+    assert res_s <= pr.tol and res_p <= pr.tol
+    assert np.abs(p_s - p_p).max() <= 1e-8 * np.abs(p_p).max()
