@@ -170,46 +170,74 @@ class PressureProjection:
                 s -= self.coef(nb.disp(x[i], x[j])) * src[j]
         return s
 
+    # -- Jacobi-PCG, one row at a time: shared by the parallel kernels and the serial solve ----------
+    @ti.func
+    def _init_row(self, i):
+        """r_i = b_i − (A p)_i, z_i = d_i = r_i/D_i (0 on an unsolved row); returns (r_i z_i, b_i²)."""
+        rz, bb = 0.0, 0.0
+        if self.solved[i]:
+            res = self.b[i] - self._apply(self.ps.p, i)
+            self.r[i] = res
+            self.z[i] = res / self.diag[i]
+            self.d[i] = self.z[i]
+            rz, bb = res * self.z[i], self.b[i] * self.b[i]
+        else:
+            self.r[i] = 0.0
+            self.z[i] = 0.0
+            self.d[i] = 0.0
+        return rz, bb
+
+    @ti.func
+    def _direction_row(self, i, beta):
+        if self.solved[i]:
+            self.d[i] = self.z[i] + beta * self.d[i]
+
+    @ti.func
+    def _product_row(self, i):
+        """q_i = (A d)_i; returns d_i q_i (0 on an unsolved row)."""
+        dq = 0.0
+        if self.solved[i]:
+            self.q[i] = self._apply(self.d, i)
+            dq = self.d[i] * self.q[i]
+        return dq
+
+    @ti.func
+    def _update_row(self, i, alpha):
+        """p_i += α d_i, r_i −= α q_i, z_i = r_i/D_i; returns (r_i z_i, r_i²) (0 on an unsolved row)."""
+        rz, rr = 0.0, 0.0
+        if self.solved[i]:
+            self.ps.p[i] += alpha * self.d[i]
+            self.r[i] -= alpha * self.q[i]
+            self.z[i] = self.r[i] / self.diag[i]
+            rz, rr = self.r[i] * self.z[i], self.r[i] * self.r[i]
+        return rz, rr
+
     @ti.kernel
     def _cg_init(self, n: ti.i32) -> ti.types.vector(2, float):
         rz, bb = 0.0, 0.0
         for i in range(n):
-            if self.solved[i]:
-                res = self.b[i] - self._apply(self.ps.p, i)
-                self.r[i] = res
-                self.z[i] = res / self.diag[i]
-                self.d[i] = self.z[i]
-                rz += res * self.z[i]
-                bb += self.b[i] * self.b[i]
-            else:
-                self.r[i] = 0.0
-                self.z[i] = 0.0
-                self.d[i] = 0.0
+            a, b = self._init_row(i)
+            rz += a
+            bb += b
         return ti.Vector([rz, bb])
 
     @ti.kernel
     def _cg_matvec(self, n: ti.i32, beta: float) -> float:
         """d ← z + β d, then q = A d; returns d·q."""
         for i in range(n):
-            if self.solved[i]:
-                self.d[i] = self.z[i] + beta * self.d[i]
+            self._direction_row(i, beta)
         dq = 0.0
         for i in range(n):
-            if self.solved[i]:
-                self.q[i] = self._apply(self.d, i)
-                dq += self.d[i] * self.q[i]
+            dq += self._product_row(i)
         return dq
 
     @ti.kernel
     def _cg_update(self, n: ti.i32, alpha: float) -> ti.types.vector(2, float):
         rz, rr = 0.0, 0.0
         for i in range(n):
-            if self.solved[i]:
-                self.ps.p[i] += alpha * self.d[i]
-                self.r[i] -= alpha * self.q[i]
-                self.z[i] = self.r[i] / self.diag[i]
-                rz += self.r[i] * self.z[i]
-                rr += self.r[i] * self.r[i]
+            a, b = self._update_row(i, alpha)
+            rz += a
+            rr += b
         return ti.Vector([rz, rr])
 
     @ti.kernel
@@ -222,39 +250,25 @@ class PressureProjection:
         for _ in range(1):  # one serial task: every loop below is nested, so serial too
             rz, bb = 0.0, 0.0
             for i in range(n):
-                if self.solved[i]:
-                    res = self.b[i] - self._apply(self.ps.p, i)
-                    self.r[i] = res
-                    self.z[i] = res / self.diag[i]
-                    self.d[i] = self.z[i]
-                    rz += res * self.z[i]
-                    bb += self.b[i] * self.b[i]
-                else:
-                    self.r[i] = 0.0
-                    self.z[i] = 0.0
-                    self.d[i] = 0.0
+                a, b = self._init_row(i)
+                rz += a
+                bb += b
             bnorm = ti.max(ti.sqrt(bb), 1e-30)
             beta = 0.0
             while it < max_iter:
                 for i in range(n):
-                    if self.solved[i]:
-                        self.d[i] = self.z[i] + beta * self.d[i]
+                    self._direction_row(i, beta)
                 dq = 0.0
                 for i in range(n):
-                    if self.solved[i]:
-                        self.q[i] = self._apply(self.d, i)
-                        dq += self.d[i] * self.q[i]
+                    dq += self._product_row(i)
                 if dq <= 0.0:
                     break
                 alpha = rz / dq
                 rz_new, rr = 0.0, 0.0
                 for i in range(n):
-                    if self.solved[i]:
-                        self.ps.p[i] += alpha * self.d[i]
-                        self.r[i] -= alpha * self.q[i]
-                        self.z[i] = self.r[i] / self.diag[i]
-                        rz_new += self.r[i] * self.z[i]
-                        rr += self.r[i] * self.r[i]
+                    a, b = self._update_row(i, alpha)
+                    rz_new += a
+                    rr += b
                 it += 1
                 rel = ti.sqrt(rr) / bnorm
                 if rel <= tol:
