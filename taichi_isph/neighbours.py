@@ -189,7 +189,7 @@ class NeighbourList:
 
     @ti.func
     def row(self, i):
-        """[start, end) in ``nbr`` of particle i's kernel neighbours: ``for k in range(*row)``, j = nbr[k]."""
+        """[start, end) in ``nbr`` of particle i's kernel neighbours: ``k0, k1 = row(i)``, then j = nbr[k]."""
         start = self.row_start[i]
         return start, start + self.nn_kernel[i]
 
