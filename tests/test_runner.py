@@ -167,6 +167,55 @@ def test_plan_rejects_unknown_key_listing_params_fields():
         plan(["projectile"], "ci", {"dt": -1}, case_modules=CASES)
 
 
+def test_sweep_is_the_cartesian_product_with_labels_per_point():
+    runs = runner.sweep(["projectile"], "ci", {"g": 9.0}, {"v0": [10, 20], "dt": [1e-3, 2e-3]},
+                        case_modules=CASES)
+    # 2 variants (angle_deg) × 2 × 2 points; the swept keys that no variant sets join the label
+    assert len(runs) == 8 and len({r.label for r in runs}) == 8
+    assert runs[0].label == "angle_deg=30,v0=10,dt=0.001"
+    assert {(r.params().v0, r.params().dt, r.params().angle_deg) for r in runs} == {
+        (v, d, a) for v in (10.0, 20.0) for d in (1e-3, 2e-3) for a in (30.0, 60.0)}
+    assert all(r.params().g == 9.0 for r in runs)
+    swept = runner.sweep(["projectile"], "ci", {}, {"angle_deg": [40, 50]}, case_modules=CASES)
+    assert [r.label for r in swept] == ["angle_deg=40", "angle_deg=50"]  # a variant key: replaces it
+    assert runner.sweep(["projectile"], "ci", {}, {}, case_modules=CASES) == plan(
+        ["projectile"], "ci", {}, case_modules=CASES)
+    with pytest.raises(ValueError, match="both set and swept"):
+        runner.sweep(["projectile"], "ci", {"v0": 1}, {"v0": [2]}, case_modules=CASES)
+    with pytest.raises(ValueError, match="v0=-1"):
+        runner.sweep(["projectile"], "ci", {}, {"v0": [1, -1]}, case_modules=CASES)
+
+
+def test_cli_sweep_values():
+    assert cli.parse_sweeps(["a=30,45,60", "b=[0.01, 0.02]", "c=smooth,cosine"]) == {
+        "a": [30, 45, 60], "b": [0.01, 0.02], "c": ["smooth", "cosine"]}
+    with pytest.raises(ValueError, match="allowed: KEY=V1,V2"):
+        cli.parse_sweeps(["a="])
+
+
+def test_emitted_plan_runs_line_by_line_then_collects(toy_env, tmp_path, capsys):
+    """The cluster path: --emit-plan writes JSON lines, run_one runs each, collect judges them."""
+    plan_file = tmp_path / "plan.jsonl"
+    res = tmp_path / "res"
+    args = ["projectile", "--tier", "smoke", "--sweep", "v0=10,20", "--emit-plan", str(plan_file),
+            "--results-dir", str(res)]
+    assert cli.main(args) == 0
+    assert "wrote 2 runs" in capsys.readouterr().out and not res.exists()  # nothing ran
+    lines = plan_file.read_text().splitlines()
+    assert [Run.from_json(line).label for line in lines] == ["v0=10", "v0=20"]
+    collect_main = __import__("validation.collect").collect.main
+    assert collect_main([str(plan_file), "--results-dir", str(res)]) == 1  # not run yet: failed runs
+    for line in lines:
+        proc = subprocess.run([sys.executable, "-m", "validation.run_one", "-", "--results-dir", str(res),
+                               "--threads", "1"], input=line, capture_output=True, text=True, timeout=60)
+        assert proc.returncode == 0, proc.stderr
+    assert collect_main([str(plan_file), "--results-dir", str(res)]) == 0
+    data = json.loads((res / "projectile" / "smoke.json").read_text())
+    assert data["passed"] and sorted(data["params"]) == ["v0=10", "v0=20"]
+    assert data["params"]["v0=20"]["v0"] == 20.0
+    assert collect_main([str(tmp_path / "missing.jsonl")]) == 2
+
+
 def test_run_is_json_serialisable():
     (run,) = plan(["projectile"], "smoke", {"v0": 12.5}, case_modules=CASES)
     back = Run.from_json(run.to_json())

@@ -1,11 +1,16 @@
 """``taichi-isph validate``: run validation cases at a tier and judge them against their tolerances.
 
     taichi-isph validate [CASE ...] --tier smoke|ci|paper --arch cpu|gpu --precision f32|f64 --jobs N
-                         [--set KEY=VALUE ...] [--results-dir DIR] [--skip-fresh] [--timeout S]
+                         [--set KEY=VALUE ...] [--sweep KEY=V1,V2,... ...] [--emit-plan FILE]
+                         [--results-dir DIR] [--skip-fresh] [--timeout S]
     taichi-isph validate --list          (or: taichi-isph validate list)
 
 No CASE: every case. ``--set`` values are parsed as JSON when possible (``dx=1e-5``, ``flag=true``,
-``g=[0,-9.81]``), else taken as strings. Exit status: 0 every metric with a tolerance passes, 1 some
+``g=[0,-9.81]``), else taken as strings. ``--sweep`` runs every variant at each value of a key (several
+``--sweep``: the Cartesian product), e.g. ``contact_angle --set profile=smooth --sweep theta0=30,45,60
+--sweep mu=0.01,0.02``; ``--emit-plan FILE`` writes those runs as JSON lines for a cluster job array
+instead of running them (``python -m validation.run_one`` per line, then ``python -m validation.collect
+FILE``). Exit status: 0 every metric with a tolerance passes, 1 some
 fail (or a run crashed), 2 bad input (one line on stderr naming the bad value and the allowed ones).
 
 The engine's ``taichi_isph/cli.py`` wires it in with::
@@ -25,7 +30,7 @@ import sys
 from collections.abc import Mapping
 
 from . import protocol, runtime
-from .runner import Outcome, available_cases, execute, plan
+from .runner import Outcome, available_cases, execute, sweep, write_plan
 
 PROG = "taichi-isph validate"
 
@@ -47,6 +52,34 @@ def parse_sets(items: list[str] | None) -> dict:
             value = text
         out[key.strip()] = value
     return out
+
+
+def parse_sweeps(items: list[str] | None) -> dict:
+    """["theta0=30,45,60", "mu=[0.01, 0.02]"] → {"theta0": [30, 45, 60], "mu": [0.01, 0.02]}: a JSON list,
+    or comma-separated values (each JSON when it parses)."""
+    out: dict = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not text.strip():
+            raise BadInput(f"--sweep {item!r} not allowed; allowed: KEY=V1,V2,... or KEY=[V1, V2, ...]")
+        if key in out:
+            raise BadInput(f"--sweep {key!r} given twice; allowed: each key once")
+        try:
+            values = json.loads(text)
+        except ValueError:
+            values = None
+        if not isinstance(values, list):
+            values = [_value(v.strip()) for v in text.split(",") if v.strip()]
+        out[key] = values
+    return out
+
+
+def _value(text: str):
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
 
 
 def add_validate_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -73,6 +106,21 @@ def add_validate_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParse
         default=[],
         metavar="KEY=VALUE",
         help="override a Params field of every run (repeatable)",
+    )
+    p.add_argument(
+        "--sweep",
+        dest="sweeps",
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="run every variant at each value (repeatable: the Cartesian product); labels gain KEY=value",
+    )
+    p.add_argument(
+        "--emit-plan",
+        default=None,
+        metavar="FILE",
+        help="write the runs to FILE, one JSON line each, and run nothing (a cluster job array: "
+        "python -m validation.run_one per line, then python -m validation.collect FILE)",
     )
     p.add_argument("--results-dir", default=None, help="results folder (default: ./results)")
     p.add_argument(
@@ -191,7 +239,7 @@ def run_validate(args: argparse.Namespace) -> int:
                 f"unknown case {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(found))}"
                 + (f" ({broken})" if broken else "")
             )
-        runs = plan(cases, args.tier, sets)
+        runs = sweep(cases, args.tier, sets, parse_sweeps(getattr(args, "sweeps", [])))
     except ValueError as exc:  # BadInput, unknown Params field, Params validation, CaseError
         print(f"{PROG}: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
@@ -200,6 +248,18 @@ def run_validate(args: argparse.Namespace) -> int:
     if not runs:
         print("no validation cases found", file=sys.stderr)
         return 1 if errors else 0
+    if getattr(args, "emit_plan", None):
+        try:
+            count = write_plan(runs, args.emit_plan)
+        except OSError as exc:
+            print(f"{PROG}: error: --emit-plan {args.emit_plan!r}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {count} runs to {args.emit_plan}; run line K with: sed -n Kp {args.emit_plan} | "
+              f"python -m validation.run_one - --arch {arch} --precision {precision}"
+              f"{' --results-dir ' + args.results_dir if args.results_dir else ''}; then: python -m "
+              f"validation.collect {args.emit_plan} --arch {arch} --precision {precision}"
+              f"{' --results-dir ' + args.results_dir if args.results_dir else ''}")
+        return 0
     outcomes = execute(
         runs,
         jobs,

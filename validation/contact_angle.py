@@ -48,9 +48,11 @@ ASSUMPTIONS = [
     "Resolution: dx = 10 μm, R0 = 20 dx at ci (2D) and paper (3D); smoke: R0 = 8 dx and a few steps "
     "(checks only that it runs and stays finite). The substrate is periodic along the wall and "
     "wall_layers(params) thick (≥ r_c and ≥ 2h), as built by scenarios.sessile_drop.",
-    "Run time: t_end_tcap capillary times t_cap = √(ρR0³/σ) (4 at ci, 6 at paper); in a prototype "
-    "the smooth-profile 30° drop at μ = 0.02 Pa s had moved to within 1° of its final angle by "
-    "2.5 t_cap. θ, base and height are averaged over the last 25 % of the run (samples every "
+    "Run time: t_end_tcap = 8 capillary times t_cap = √(ρR0³/σ) at ci and paper. Measured "
+    "2026-12-17 (2D, R0 = 20 dx, μ = 0.02 Pa s, smooth profile, one 12 t_cap run): the 30° drop, the "
+    "slowest to settle (it spreads from the half-disc), reads 39.5 / 37.7 / 37.0° by the circle fit at "
+    "4 / 8 / 12 t_cap (−0.2° per t_cap at the end); the 150° drop wobbles by ±2° about 155° from "
+    "1 t_cap on. θ, base and height are averaged over the last 25 % of the run (samples every "
     "0.05 t_cap); theta_fit_drift = mean of the last 12.5 % − mean of the 12.5 % before measures "
     "whether it had settled.",
     "Measurement: substrate plane at y = 0 (the wall surface, half a spacing below the first liquid "
@@ -86,7 +88,7 @@ class Params:
     rho: float = 1000.0  # liquid density [kg/m³]
     sigma: float = 0.072  # surface tension [N/m]
     mu: float = 0.02  # dynamic viscosity [Pa s]
-    t_end_tcap: float = 6.0  # run time in capillary times √(ρR0³/σ)
+    t_end_tcap: float = 8.0  # run time in capillary times √(ρR0³/σ)
     sample_tcap: float = 0.05  # θ(t) sampling interval in capillary times
     average_fraction: float = 0.25  # θ averaged over this last fraction of the run
     start: str = "auto"  # "auto": half-disc if θ0 ≤ 90 else target cap; "half"; "target"
@@ -120,8 +122,8 @@ def _label(profile: str, theta: float) -> str:
 
 TIERS = {
     "smoke": {"dim": 2, "radius_dx": 8.0, "t_end_tcap": 0.2, "sample_tcap": 0.02, "max_steps": 12},
-    "ci": {"dim": 2, "radius_dx": 20.0, "t_end_tcap": 4.0},
-    "paper": {"dim": 3, "radius_dx": 20.0, "t_end_tcap": 6.0},
+    "ci": {"dim": 2, "radius_dx": 20.0, "t_end_tcap": 8.0},
+    "paper": {"dim": 3, "radius_dx": 20.0, "t_end_tcap": 8.0},
 }
 
 _ALL = [{"label": _label(p, t), "profile": p, "theta0": t} for p in PROFILES for t in THETAS]

@@ -5,8 +5,10 @@
   once; each worker calls ``validation.runtime.init`` (``ti.init``) itself, then the case's ``simulate``
   in ``results/<case>/<tier>/<label>/`` and leaves ``run_result.json`` there. When every run of a case
   has finished, ``collect`` judges the metrics and writes ``results/<case>/<tier>.json`` atomically.
-* A ``Run`` is plain JSON (``to_json``/``from_json``): a cluster sweep hands the same runs to a
-  scheduler, runs ``python -m validation.run_one '<json>'`` per run, then calls ``collect``.
+* ``sweep(cases, tier, sets, axes)`` plans every point of a Cartesian product of parameter values.
+* A ``Run`` is plain JSON (``to_json``/``from_json``): a cluster sweep writes the runs as a plan file
+  (``write_plan``, one JSON line per run), runs ``python -m validation.run_one`` per line (a job array),
+  then ``python -m validation.collect PLAN`` (``collect`` per case).
 
 A results file is *fresh* when its ``param_hash`` (sha256 over case, tier, arch, precision, every
 variant's resolved params and the code version) matches the plan; ``execute(skip_fresh=True)`` skips
@@ -19,6 +21,7 @@ import dataclasses
 import hashlib
 import importlib.metadata
 import importlib.util
+import itertools
 import json
 import multiprocessing
 import multiprocessing.connection
@@ -36,7 +39,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from . import protocol, registry, runtime
-from .atomic import atomic_write_json
+from .atomic import atomic_write_json, atomic_write_text
 
 RESULTS_ENV = "TAICHI_ISPH_RESULTS"
 RUN_RESULT = "run_result.json"
@@ -167,6 +170,55 @@ def plan(
     return runs
 
 
+def sweep(
+    cases: Iterable[str] | None,
+    tier: str,
+    sets: Mapping | None = None,
+    axes: Mapping[str, Iterable] | None = None,
+    *,
+    case_modules: Mapping | None = None,
+) -> list[Run]:
+    """``plan`` at every point of the Cartesian product of ``axes`` ({key: [v1, v2, ...]}), each point
+    merged over ``sets``. A swept key that a variant does not set is appended to that variant's label
+    (``w=1.00mm,mu=0.01``), so that every run has its own folder and all of a case's runs share one
+    results file; a swept key that is a variant key replaces the variants' values (as in ``plan``).
+    """
+    axes = {k: list(v) for k, v in (axes or {}).items()}
+    empty = [k for k, v in axes.items() if not v]
+    if empty:
+        raise ValueError(f"sweep over {empty} has no values; allowed: one or more values per key")
+    clash = [k for k in axes if k in (sets or {})]
+    if clash:
+        raise ValueError(f"{clash} both set and swept; allowed: each key in one of --set and --sweep")
+    runs: list[Run] = []
+    seen: set[tuple[str, str]] = set()
+    for values in itertools.product(*axes.values()):
+        point = dict(zip(axes, values, strict=True))
+        for run in plan(cases, tier, {**(sets or {}), **point}, case_modules=case_modules):
+            extra = {k: v for k, v in point.items() if k not in run.variant}
+            if extra:
+                tail = protocol.variant_label(extra)
+                label = tail if run.label == protocol.DEFAULT_LABEL else f"{run.label},{tail}"
+                run = dataclasses.replace(run, label=label)
+            if (run.case, run.label) not in seen:
+                seen.add((run.case, run.label))
+                runs.append(run)
+    return runs
+
+
+def write_plan(runs: Iterable[Run], path) -> int:
+    """The runs as JSON lines (one ``Run.to_json()`` per line, the unit of a job array), atomically."""
+    lines = [r.to_json() for r in runs]
+    atomic_write_text(Path(path), "".join(line + "\n" for line in lines))
+    return len(lines)
+
+
+def read_plan(path) -> list[Run]:
+    """The runs of a plan file written by ``write_plan`` (blank lines ignored)."""
+    text = Path(path).read_text()
+    return [Run.from_json(line) for line in text.splitlines() if line.strip()]
+
+
 # -- versions and hashing --------------------------------------------------------------------------
 
 
@@ -256,7 +308,7 @@ def results_path(results_dir, case: str, tier: str) -> Path:
     return Path(results_dir) / case / f"{tier}.json"
 
 
-def _group(runs: Iterable[Run]) -> dict[tuple[str, str], list[Run]]:
+def group_runs(runs: Iterable[Run]) -> dict[tuple[str, str], list[Run]]:
     groups: dict[tuple[str, str], list[Run]] = {}
     for r in runs:
         groups.setdefault((r.case, r.tier), []).append(r)
@@ -410,11 +462,12 @@ def _read_result(run: Run, results_dir, exitcode: int | None, timed_out: float |
                 return res
         except (OSError, ValueError):
             pass
-    why = (
-        f"timed out after {timed_out:g} s"
-        if timed_out is not None
-        else f"worker died ({_exit_text(exitcode)}) without a result"
-    )
+    if timed_out is not None:
+        why = f"timed out after {timed_out:g} s"
+    elif exitcode is None:  # collect() of a plan's runs: this one has not run, or was killed
+        why = f"no {RUN_RESULT} for this run (not run yet, or killed)"
+    else:
+        why = f"worker died ({_exit_text(exitcode)}) without a result"
     return _failure(run, f"{why}; log: {outdir / LOG_FILE}", _log_tail(outdir))
 
 
@@ -441,7 +494,7 @@ def execute(
     jobs = int(jobs)
     results_dir = Path(results_dir if results_dir is not None else default_results_dir()).resolve()
     log = log or (lambda _msg: None)
-    groups = _group(runs)
+    groups = group_runs(runs)
     outcomes: dict[tuple[str, str], Outcome] = {}
     todo: list[Run] = []
     hashes: dict[tuple[str, str], str] = {}
