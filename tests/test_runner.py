@@ -413,6 +413,9 @@ def test_cli_exit_1_when_a_metric_fails(toy_env, tmp_path, capsys):
         (["projectile", "--set", "speed=3"], "'speed'", "'v0', 'angle_deg'"),
         (["projectile", "--set", "v0"], "'v0'", "KEY=VALUE"),
         (["projectile", "--set", "dt=-1"], "dt=-1", "dt > 0"),
+        (["projectile", "--sweep", "speed=1,2"], "'speed' in --sweep", "'v0', 'angle_deg'"),
+        (["projectile", "--sweep", "dt=1e-3,-1"], "dt=-1", "dt > 0"),
+        (["projectile", "--sweep", "v0="], "'v0='", "KEY=V1,V2"),
     ],
 )
 def test_cli_exit_2_on_bad_input(toy_env, tmp_path, capsys, argv, bad, allowed):

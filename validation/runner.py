@@ -190,6 +190,11 @@ def sweep(
     clash = [k for k in axes if k in (sets or {})]
     if clash:
         raise ValueError(f"{clash} both set and swept; allowed: each key in one of --set and --sweep")
+    base = plan(cases, tier, sets, case_modules=case_modules)  # bad cases / --set keys named as such
+    if not axes:
+        return base
+    for ref in dict.fromkeys(r.module for r in base):
+        protocol.check_keys(registry.load(ref).Params, axes, "--sweep")
     runs: list[Run] = []
     seen: set[tuple[str, str]] = set()
     for values in itertools.product(*axes.values()):
