@@ -14,7 +14,10 @@ product instead of storing them (SimParams.ppe_coefficients): 3.6 KB less per pa
 
     python bench/engine.py [--quick] [--arch cpu|gpu] [--precision f32|f64] [--threads N]
                            [--sizes 2d:1e4 3d:1e5 ...] [--json bench/results.json] [--budget 600] [--profile]
-                           [--ppe-coefficients stored|on_the_fly]
+                           [--ppe-coefficients stored|on_the_fly] [--preconditioner auto|jacobi|multigrid]
+
+The PPE column says how each size solved its pressure: ``serial`` (one serial Jacobi-PCG kernel, small
+systems), ``jacobi`` (parallel Jacobi-PCG) or ``mg`` (parallel CG with the aggregation-multigrid V-cycle).
 
 See bench/README.md.
 """
@@ -170,12 +173,13 @@ def drop_radius(dim: int, n: float) -> float:
     return (3.0 * n / (4.0 * math.pi)) ** (1.0 / 3.0) * DX
 
 
-def make_case(dim: int, target: float, ppe_coefficients: str = "stored"):
+def make_case(dim: int, target: float, ppe_coefficients: str = "stored", preconditioner: str = "auto"):
     from taichi_isph import geometry
     from taichi_isph.calibration import drop_params
 
     radius = drop_radius(dim, target)
-    params = drop_params(dim, radius, DX, sigma=SIGMA, ppe_coefficients=ppe_coefficients)
+    params = drop_params(dim, radius, DX, sigma=SIGMA, ppe_coefficients=ppe_coefficients,
+                         cg_preconditioner=preconditioner)
     x = geometry.ball(np.asarray(params.domain_hi) / 2.0, radius, DX)
     return params, x, radius
 
@@ -238,7 +242,7 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
     from taichi_isph.simulation import Simulation
 
     init_taichi(args)
-    params, x, radius = make_case(dim, target, args.ppe_coefficients)
+    params, x, radius = make_case(dim, target, args.ppe_coefficients, args.preconditioner)
     row = {"dim": dim, "target_n": int(target), "ppe_coefficients": params.ppe_coefficients,
            "radius_over_dx": radius / DX, "rc_over_dx": params.rc / DX,
            "h_over_dx": params.h / DX, "profile": params.profile, "loadavg_1min": _loadavg()}
@@ -289,6 +293,8 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
         particle_steps_per_s=n * k / wall, nn_mean=float(nn.mean()), nn_kernel_mean=float(nnk.mean()),
         nn_kernel_max=int(nnk.max()), neighbour_capacity=sim.neighbours.neighbour_capacity,
         cells=sim.neighbours.total_cells, cg_iterations_mean=float(np.mean(iters)),
+        ppe_solver=("serial" if sim.neighbours.used <= sim.pressure.serial_cg_entries
+                    else "mg" if sim.pressure.mg is not None and sim.pressure.mg.pays(n) else "jacobi"),
         cg_iterations_min=int(min(iters)), cg_iterations_max=int(max(iters)), dt_s=sim.dt,
         dt_limit=sim.timestep.binding, field_bytes=total_bytes, bytes_per_particle=bpp,
         field_bytes_by_name=per_field)
@@ -365,7 +371,7 @@ def probe_bytes_per_particle(args, dim: int) -> float:
     from taichi_isph.simulation import Simulation
 
     init_taichi(args)
-    params, x, _ = make_case(dim, 2000, args.ppe_coefficients)
+    params, x, _ = make_case(dim, 2000, args.ppe_coefficients, args.preconditioner)
     sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
     fields = taichi_fields(sim)
     cap = sim.particles.capacity
@@ -414,8 +420,9 @@ COLUMNS = [  # header, key, format
     ("case", None, "{:>4}"), ("N", "n", "{:>9,d}"), ("steps", "steps", "{:>5d}"),
     ("ms/step", "ms_per_step", "{:>10.2f}"), ("part-steps/s", "particle_steps_per_s", "{:>12.3e}"),
     ("nn", "nn_mean", "{:>6.1f}"), ("nn_k", "nn_kernel_mean", "{:>6.1f}"),
-    ("CG it", "cg_iterations_mean", "{:>6.1f}"), ("B/part", "bytes_per_particle", "{:>7.0f}"),
-    ("state MB", "state_bytes", "{:>9.1f}"), ("copy ms", "copy_s", "{:>8.2f}"),
+    ("PPE", "ppe_solver", "{:>6}"), ("CG it", "cg_iterations_mean", "{:>6.1f}"),
+    ("B/part", "bytes_per_particle", "{:>7.0f}"), ("state MB", "state_bytes", "{:>9.1f}"),
+    ("copy ms", "copy_s", "{:>8.2f}"),
     ("step/copy", "step_over_copy", "{:>9.1f}"), ("mv ms", "matvec_s", "{:>8.3f}"),
     ("mv GB/s", "matvec_bandwidth_gbs", "{:>7.2f}"), ("copy GB/s", "copy_bandwidth_gbs", "{:>9.2f}"),
     ("mv/copy", "matvec_over_copy_bandwidth", "{:>7.2f}"), ("mv/dram", "matvec_over_dram_copy_bandwidth", "{:>7.2f}"),
@@ -491,6 +498,8 @@ def main(argv=None) -> int:
                     help="default bench/results.json")
     ap.add_argument("--ppe-coefficients", choices=["stored", "on_the_fly"], default="stored",
                     help="PPE coefficients B_ij stored per step or recomputed in every CG product (SimParams)")
+    ap.add_argument("--preconditioner", choices=["auto", "jacobi", "multigrid"], default="auto",
+                    help="CG preconditioner of the parallel PPE solve (SimParams.cg_preconditioner)")
     ap.add_argument("--target-seconds", type=float, default=3.0, help="timed wall per size (default 3 s)")
     ap.add_argument("--min-steps", type=int, default=5)
     ap.add_argument("--warmup", type=int, default=3)

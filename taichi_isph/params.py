@@ -36,6 +36,7 @@ class SimParams:
     cg_tol: float = 1.0e-6                    # relative residual of the pressure solve
     cg_max_iter: int = 500
     cg_serial_entries: int = 500_000          # PPE solved in one serial kernel up to this many neighbour entries
+    cg_preconditioner: str = "auto"           # above cg_serial_entries: "multigrid" (multigrid.py), "jacobi", or "auto"
     ppe_coefficients: str = "stored"          # B_ij "stored" per step, or "on_the_fly" (−3.6 KB/particle in 3D)
     density_relax: float = 0.05               # compression-only density-invariance weight (physics.md §4)
     cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
@@ -75,6 +76,8 @@ class SimParams:
         _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")
         _check("cg_serial_entries", self.cg_serial_entries, self.cg_serial_entries >= 0,
                "cg_serial_entries >= 0 (0: never serial)")
+        _check("cg_preconditioner", self.cg_preconditioner, self.cg_preconditioner in ("auto", "jacobi", "multigrid"),
+               "'auto', 'jacobi' or 'multigrid'")
         _check("ppe_coefficients", self.ppe_coefficients, self.ppe_coefficients in ("stored", "on_the_fly"),
                "'stored' or 'on_the_fly'")
         _check("density_relax", self.density_relax, 0 <= self.density_relax <= 1, "0 <= density_relax <= 1")

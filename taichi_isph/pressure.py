@@ -11,7 +11,8 @@ for uniform motion at a truncated surface) and the compression-only density-inva
 weight α (Shao & Lo 2003, Adv. Water Resour. 26, 787). Free surface (Nair & Tomar 2014, Comput.
 Fluids 102, 304): the missing support of a surface particle is filled with p = 0 ghosts, so
 D_i = max(Σ_j B_ij, A_full), with A_full the diagonal of a full-support particle *measured on the
-lattice*; no surface detector enters the PPE. Solved by Jacobi-preconditioned CG, warm-started.
+lattice*; no surface detector enters the PPE. Solved by preconditioned CG, warm-started: Jacobi, or for
+large systems the aggregation-multigrid V-cycle of multigrid.py.
 
 Walls (physics.md §6), never clamped to p ≥ 0: the hydrostatic extrapolation of Adami et al. (2012,
 J. Comput. Phys. 231, 7057, eq. 27) with the pairwise acceleration added (physics.md §10),
@@ -29,6 +30,7 @@ import numpy as np
 import taichi as ti
 
 from . import kernels
+from .multigrid import AggregationMultigrid
 from .particles import BODY, LIQUID
 
 
@@ -76,6 +78,7 @@ class PressureProjection:
         self.iterations = 0
         self.residual = 0.0
         self.serial_cg_entries = params.cg_serial_entries
+        self.mg = AggregationMultigrid.build(self, params)  # None: Jacobi (see multigrid.py)
 
     # -- B_ij -------------------------------------------------------------------------------------
     @ti.func
@@ -284,13 +287,18 @@ class PressureProjection:
         VM (2026-12-17, 2 threads, ms per step, serial vs parallel): a 2D sessile drop of 1,160 particles
         (5.1e4 entries) 10.9 vs 37.7, 2D drops of 2e3 / 1e4 / 3e4 particles (9.3e4 / 4.9e5 / 1.5e6 entries)
         12.8 vs 28.6, 42 vs 67, 192 vs 202; 3D drops of 4e3 / 1e4 (8.5e5 / 2.2e6) 59 vs 53, 154 vs 154:
-        a parallel loop's dispatch there costs 0.1–0.3 ms, two per iteration."""
+        a parallel loop's dispatch there costs 0.1–0.3 ms, two per iteration. Larger systems precondition
+        the CG with the aggregation multigrid's V-cycle where ``self.mg`` exists (multigrid.py), else Jacobi."""
         self._assemble(n, dt, gravity)
         if self.nb.used <= self.serial_cg_entries:
             it, rel = self._cg_serial(n, self.tol, self.max_iter)
             self.iterations, self.residual = int(it), float(rel)
             return
         rz, bb = self._cg_init(n)
+        mg = self.mg if self.mg is not None and self.mg.pays(n) else None
+        if mg is not None:
+            mg.setup(n)
+            rz = mg.apply(n)
         bnorm = max(np.sqrt(bb), 1e-300)
         it, rnorm = 0, np.sqrt(max(rz, 0.0))
         rr, beta = None, 0.0
@@ -304,6 +312,8 @@ class PressureProjection:
             rnorm = np.sqrt(rr)
             if rnorm <= self.tol * bnorm:
                 break
+            if mg is not None:
+                rz_new = mg.apply(n)
             beta, rz = rz_new / rz, rz_new
         self.iterations = it
         self.residual = float(rnorm / bnorm) if rr is not None else 0.0
