@@ -14,9 +14,16 @@ under-corrects smooth errors; a constant factor keeps M symmetric), and damped-J
 coarsest grid. Every operation is linear and fixed for a solve, so plain PCG applies. Sums over a
 coarse cell run in the cell-sorted particle order: the result is deterministic.
 
-Used by ``PressureProjection.solve`` for systems above ``SimParams.cg_serial_entries`` when
-``SimParams.cg_preconditioner == "multigrid"`` and the coefficients are stored; a periodic axis needs an
-even number of cells on every level but the coarsest (the grid stops coarsening there otherwise).
+Used by ``PressureProjection.solve`` for systems above ``SimParams.cg_serial_entries`` with stored
+coefficients: always with ``cg_preconditioner="multigrid"``, with ``"auto"`` (default) once N^(1/d)
+particles span ``AUTO_ACROSS`` aggregates. A periodic axis needs an even number of cells on every level but
+the coarsest (the grid stops coarsening there otherwise; no hierarchy if the coarsest stays large).
+
+Measured 2026-12-17 (2 threads, Jacobi then multigrid in one process, ms per step): 2D 2e4 156 → 90,
+2D 1e5 967 → 420 (CG iterations 140–211 → 27–42), 3D 1e5 1920 → 2086 (no fewer iterations), 3D 3e5
+5810 → 5805, 3D 1e6 28,210 → 20,256 (57–68 → 33–41): hence AUTO_ACROSS = 12 (3D 1e5 spans 7.7, 3e5 11.1,
+1e6 16.7 aggregates; 2D 1.1e4, the smallest parallel solve, 17.5). The smoothed fine level (ADDITIVE =
+False) needs fewer iterations (2D 1e5: 18) but two more products each: 624 ms against 439.
 """
 
 import math
