@@ -546,8 +546,9 @@ def main(argv=None) -> int:
                               "peer": accuracy(case, q["positions"], q["t_end"], cfg["sides"][0], q["x0_min"])},
                     peer_detail=strip(q), steps=q["steps"], dt=q["dt"], dx=cfg["dx"], column_width=a))
     print(f"# total {time.perf_counter() - begin:.0f} s. p-s/s = particle-steps/s (liquid particles x timed steps / "
-          f"stepping wall); ratio = ours/peer; it = pressure-solver iterations per step (ours: PCG, Jacobi or multigrid by size, "
-          f"SPlisHSPlasH: DFSPH density solver, PySPH: not exposed); nn = our mean kernel neighbours (SPlisHSPlasH "
+          f"stepping wall); ratio = ours/peer; it = pressure-solver iterations per step (ours: PCG, Jacobi or "
+          f"multigrid by size, SPlisHSPlasH: DFSPH density solver, PySPH: not exposed); nn = our mean kernel "
+          f"neighbours (SPlisHSPlasH "
           f"2D ~9-10, 3D ~25-27); JSON: {args.json}")
     return 0
 
