@@ -72,6 +72,7 @@ class AggregationMultigrid:
         self.block = int(block)
         self.aggregate_edge_dx = float(aggregate_edge_dx)  # edge of a level-1 aggregate in particle spacings
         self.auto = bool(auto)
+        self.on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)  # the serial coarse cycle: CPU only
         self.levels = len(grids)  # coarse levels 1..levels, stored at index l − 1
         self.cells = [int(np.prod(g)) for g in grids]
         base = np.concatenate([[0], np.cumsum(self.cells)]).astype(int)
@@ -430,7 +431,7 @@ class AggregationMultigrid:
     def _coarse_cycle(self) -> None:
         """The V-cycle below the particles: level 1 down to the coarsest and back (x_1 from f_1)."""
         last = self.levels - 1
-        if self.total <= SERIAL_CELLS:
+        if self.on_cpu and self.total <= SERIAL_CELLS:
             self._coarse_serial(last)
             return
         for lvl in range(last):

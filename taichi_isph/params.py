@@ -35,7 +35,7 @@ class SimParams:
     periodic: tuple[bool, ...] = (False, False)
     cg_tol: float = 1.0e-6                    # relative residual of the pressure solve
     cg_max_iter: int = 500
-    cg_serial_entries: int = 500_000          # PPE solved in one serial kernel up to this many neighbour entries
+    cg_serial_entries: int = 500_000          # PPE solved in one serial kernel up to this many neighbour entries (CPU)
     cg_preconditioner: str = "auto"           # above cg_serial_entries: "multigrid" (multigrid.py), "jacobi", or "auto"
     ppe_coefficients: str = "stored"          # B_ij "stored" per step, or "on_the_fly" (−3.6 KB/particle in 3D)
     density_relax: float = 0.05               # compression-only density-invariance weight (physics.md §4)

@@ -77,7 +77,9 @@ class PressureProjection:
         self.a_body = ti.Vector.field(self.dim, float, cap)
         self.iterations = 0
         self.residual = 0.0
-        self.serial_cg_entries = params.cg_serial_entries
+        # the serial solve pays on a CPU's thread pool only: on a GPU one thread would run it (never serial)
+        on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+        self.serial_cg_entries = params.cg_serial_entries if on_cpu else -1
         self.mg = AggregationMultigrid.build(self, params)  # None: Jacobi (see multigrid.py)
 
     # -- B_ij -------------------------------------------------------------------------------------
