@@ -161,6 +161,17 @@ class AggregationMultigrid:
         return s
 
     @ti.func
+    def _child(self, lvl, cJ, o):
+        """(the o-th of the 2^d cells of level lvl inside cell cJ of level lvl + 1, inside the grid?)."""
+        ci, ok, q = cJ * 2, True, o
+        for a in ti.static(range(self.dim)):
+            ci[a] += q % 2
+            q //= 2
+            if ci[a] >= self.dims[lvl][a]:
+                ok = False
+        return ci, ok
+
+    @ti.func
     def product(self, lvl, src: ti.template(), I):
         """(A_l src)_I on level lvl (index lvl − 1 in the fields)."""
         b = self.base[lvl]
@@ -231,12 +242,7 @@ class AggregationMultigrid:
         for J in range(self.base[lvl + 1] - bc):
             cJ = self.coords(lvl, J)
             for o in range(2**self.dim):
-                ci, ok, q = cJ * 2, True, o
-                for a in ti.static(range(self.dim)):
-                    ci[a] += q % 2
-                    q //= 2
-                    if ci[a] >= self.dims[lvl - 1][a]:
-                        ok = False
+                ci, ok = self._child(lvl - 1, cJ, o)
                 if ok:
                     I = self.linear(lvl - 1, ci)
                     for s in range(self.stencil):
@@ -267,6 +273,21 @@ class AggregationMultigrid:
                     acc += src[nb.sorted[kk]]
         self.f[I] = acc
 
+    @ti.func
+    def _fine_residual(self, n):
+        """t = r − A z on the solved particles (the PPE's own product)."""
+        ppe = self.ppe
+        for i in range(n):
+            if ppe.solved[i]:
+                self.t[i] = ppe.r[i] - ppe._apply(ppe.z, i)
+
+    @ti.func
+    def _fine_update(self, n):
+        ppe = self.ppe
+        for i in range(n):
+            if ppe.solved[i]:
+                ppe.z[i] += OMEGA * self.t[i] / ppe.diag[i]
+
     @ti.kernel
     def _fine_down(self, n: ti.i32):
         """z = ν damped-Jacobi sweeps on A z = r from z = 0; t = r − A z; f_1 = Pᵀ t."""
@@ -275,15 +296,9 @@ class AggregationMultigrid:
             self.t[i] = 0.0
             ppe.z[i] = OMEGA * ppe.r[i] / ppe.diag[i] if ppe.solved[i] else 0.0
         for _ in ti.static(range(SWEEPS - 1)):
-            for i in range(n):
-                if ppe.solved[i]:
-                    self.t[i] = ppe.r[i] - ppe._apply(ppe.z, i)
-            for i in range(n):
-                if ppe.solved[i]:
-                    ppe.z[i] += OMEGA * self.t[i] / ppe.diag[i]
-        for i in range(n):
-            if ppe.solved[i]:
-                self.t[i] = ppe.r[i] - ppe._apply(ppe.z, i)
+            self._fine_residual(n)
+            self._fine_update(n)
+        self._fine_residual(n)
         for I in range(self.cells[0]):
             self._restrict_fine(I, self.t)
 
@@ -306,12 +321,7 @@ class AggregationMultigrid:
             cJ = self.coords(lvl + 1, J)
             acc = 0.0
             for o in range(2**self.dim):
-                ci, ok, q = cJ * 2, True, o
-                for a in ti.static(range(self.dim)):
-                    ci[a] += q % 2
-                    q //= 2
-                    if ci[a] >= self.dims[lvl][a]:
-                        ok = False
+                ci, ok = self._child(lvl, cJ, o)
                 if ok:
                     acc += self.res[b + self.linear(lvl, ci)]
             self.f[bc + J] = acc
@@ -385,15 +395,9 @@ class AggregationMultigrid:
             if ppe.solved[i]:
                 ppe.z[i] += CORRECTION * self.x[self.agg[i]]
         for _ in ti.static(range(SWEEPS - 1)):
-            for i in range(n):
-                if ppe.solved[i]:
-                    self.t[i] = ppe.r[i] - ppe._apply(ppe.z, i)
-            for i in range(n):
-                if ppe.solved[i]:
-                    ppe.z[i] += OMEGA * self.t[i] / ppe.diag[i]
-        for i in range(n):
-            if ppe.solved[i]:
-                self.t[i] = ppe.r[i] - ppe._apply(ppe.z, i)
+            self._fine_residual(n)
+            self._fine_update(n)
+        self._fine_residual(n)
         rz = 0.0
         for i in range(n):
             if ppe.solved[i]:
