@@ -17,7 +17,8 @@ product instead of storing them (SimParams.ppe_coefficients): 3.6 KB less per pa
                            [--ppe-coefficients stored|on_the_fly] [--preconditioner auto|jacobi|multigrid]
 
 The PPE column says how each size solved its pressure: ``serial`` (one serial Jacobi-PCG kernel, small
-systems), ``jacobi`` (parallel Jacobi-PCG) or ``mg`` (parallel CG with the aggregation-multigrid V-cycle).
+systems), ``jacobi`` (parallel Jacobi-PCG) or ``multigrid`` (parallel CG with the aggregation-multigrid V-cycle);
+it is ``PressureProjection.method`` after the last timed step.
 
 See bench/README.md.
 """
@@ -293,8 +294,7 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
         particle_steps_per_s=n * k / wall, nn_mean=float(nn.mean()), nn_kernel_mean=float(nnk.mean()),
         nn_kernel_max=int(nnk.max()), neighbour_capacity=sim.neighbours.neighbour_capacity,
         cells=sim.neighbours.total_cells, cg_iterations_mean=float(np.mean(iters)),
-        ppe_solver=("serial" if sim.neighbours.used <= sim.pressure.serial_cg_entries
-                    else "mg" if sim.pressure.mg is not None and sim.pressure.mg.pays(n) else "jacobi"),
+        ppe_solver=sim.pressure.method,
         cg_iterations_min=int(min(iters)), cg_iterations_max=int(max(iters)), dt_s=sim.dt,
         dt_limit=sim.timestep.binding, field_bytes=total_bytes, bytes_per_particle=bpp,
         field_bytes_by_name=per_field)
@@ -420,7 +420,7 @@ COLUMNS = [  # header, key, format
     ("case", None, "{:>4}"), ("N", "n", "{:>9,d}"), ("steps", "steps", "{:>5d}"),
     ("ms/step", "ms_per_step", "{:>10.2f}"), ("part-steps/s", "particle_steps_per_s", "{:>12.3e}"),
     ("nn", "nn_mean", "{:>6.1f}"), ("nn_k", "nn_kernel_mean", "{:>6.1f}"),
-    ("PPE", "ppe_solver", "{:>6}"), ("CG it", "cg_iterations_mean", "{:>6.1f}"),
+    ("PPE", "ppe_solver", "{:>9}"), ("CG it", "cg_iterations_mean", "{:>6.1f}"),
     ("B/part", "bytes_per_particle", "{:>7.0f}"), ("state MB", "state_bytes", "{:>9.1f}"),
     ("copy ms", "copy_s", "{:>8.2f}"),
     ("step/copy", "step_over_copy", "{:>9.1f}"), ("mv ms", "matvec_s", "{:>8.3f}"),

@@ -309,9 +309,7 @@ class AggregationMultigrid:
     def _down_body(self, lvl):
         """On level lvl (field index): x = ν sweeps from 0; res = f − A x; f_{lvl+1} = Pᵀ res."""
         b = self.base[lvl]
-        for I in range(self.base[lvl + 1] - b):
-            dg = self.A[b + I, self.centre]
-            self.x[b + I] = OMEGA * self.f[b + I] / dg if dg > 0.0 else 0.0
+        self._sweep_from_zero(lvl)
         for _ in ti.static(range(SWEEPS - 1)):
             self._sweep_residual(lvl)
             self._sweep_update(lvl)
@@ -325,6 +323,14 @@ class AggregationMultigrid:
                 if ok:
                     acc += self.res[b + self.linear(lvl, ci)]
             self.f[bc + J] = acc
+
+    @ti.func
+    def _sweep_from_zero(self, lvl):
+        """The first damped-Jacobi sweep from x = 0: x = ω f / diag (0 on an empty cell)."""
+        b = self.base[lvl]
+        for I in range(self.base[lvl + 1] - b):
+            dg = self.A[b + I, self.centre]
+            self.x[b + I] = OMEGA * self.f[b + I] / dg if dg > 0.0 else 0.0
 
     @ti.func
     def _sweep_residual(self, lvl):
@@ -343,10 +349,7 @@ class AggregationMultigrid:
     @ti.func
     def _coarsest_body(self, lvl):
         """Damped-Jacobi sweeps from 0 on the coarsest grid (≤ 8 × COARSEST_CELLS cells)."""
-        b = self.base[lvl]
-        for I in range(self.base[lvl + 1] - b):
-            dg = self.A[b + I, self.centre]
-            self.x[b + I] = OMEGA * self.f[b + I] / dg if dg > 0.0 else 0.0
+        self._sweep_from_zero(lvl)
         for _sweep in range(COARSEST_SWEEPS - 1):
             self._sweep_residual(lvl)
             self._sweep_update(lvl)
@@ -406,7 +409,7 @@ class AggregationMultigrid:
         return rz
 
     @ti.kernel
-    def _fine_restrict(self, n: ti.i32):
+    def _fine_restrict(self):
         """Additive form: f_1 = Pᵀ r."""
         for I in range(self.cells[0]):
             self._restrict_fine(I, self.ppe.r)
@@ -425,7 +428,7 @@ class AggregationMultigrid:
     def apply(self, n: int) -> float:
         """z = M⁻¹ r (the PPE's r and z fields); returns r·z."""
         if ADDITIVE:
-            self._fine_restrict(n)
+            self._fine_restrict()
             self._coarse_cycle()
             return self._fine_add(n)
         self._fine_down(n)

@@ -77,6 +77,7 @@ class PressureProjection:
         self.a_body = ti.Vector.field(self.dim, float, cap)
         self.iterations = 0
         self.residual = 0.0
+        self.method = ""  # how the last solve ran: "serial" (Jacobi), "jacobi" or "multigrid"
         # the serial solve pays on a CPU's thread pool only: on a GPU one thread would run it (never serial)
         on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
         self.serial_cg_entries = params.cg_serial_entries if on_cpu else -1
@@ -294,10 +295,11 @@ class PressureProjection:
         self._assemble(n, dt, gravity)
         if self.nb.used <= self.serial_cg_entries:
             it, rel = self._cg_serial(n, self.tol, self.max_iter)
-            self.iterations, self.residual = int(it), float(rel)
+            self.iterations, self.residual, self.method = int(it), float(rel), "serial"
             return
         rz, bb = self._cg_init(n)
         mg = self.mg if self.mg is not None and self.mg.pays(n) else None
+        self.method = "multigrid" if mg is not None else "jacobi"
         if mg is not None:
             mg.setup(n)
             rz = mg.apply(n)

@@ -144,6 +144,7 @@ def test_multigrid_solve_matches_jacobi_in_fewer_iterations(ti_cpu):
         upload(sim.particles.p, p0)  # warm start from the last step, as in a run
         pr.mg = pre
         pr.solve(sim.dt, n, sim.gravity)
+        assert pr.method == name
         out[name] = (pr.iterations, pr.residual, sim.particles.p.to_numpy()[:n])
     pr.mg = mg
     (it_j, res_j, p_j), (it_m, res_m, p_m) = out["jacobi"], out["multigrid"]

@@ -39,6 +39,7 @@ def test_serial_solve_equals_the_parallel_one(ti_cpu):
         upload(sim.particles.p, p0)
         pr.serial_cg_entries = entries
         pr.solve(sim.dt, n, sim.gravity)
+        assert pr.method == ("serial" if mode == "serial" else "jacobi")  # a sessile drop: too small for multigrid
         out[mode] = (pr.iterations, pr.residual, sim.particles.p.to_numpy()[:n])
     (it_s, res_s, p_s), (it_p, res_p, p_p) = out["serial"], out["parallel"]
     assert it_s > 3 and abs(it_s - it_p) <= 1

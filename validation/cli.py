@@ -39,6 +39,14 @@ class BadInput(ValueError):
     """Bad command-line input: reported in one line, exit status 2."""
 
 
+def _value(text: str):
+    """A --set / --sweep value: JSON when it parses, else the text."""
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
 def parse_sets(items: list[str] | None) -> dict:
     """["dx=1e-5", "profile=smooth"] → {"dx": 1e-05, "profile": "smooth"} (JSON when it parses)."""
     out: dict = {}
@@ -46,11 +54,7 @@ def parse_sets(items: list[str] | None) -> dict:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             raise BadInput(f"--set {item!r} not allowed; allowed: KEY=VALUE")
-        try:
-            value = json.loads(text)
-        except ValueError:
-            value = text
-        out[key.strip()] = value
+        out[key.strip()] = _value(text)
     return out
 
 
@@ -73,13 +77,6 @@ def parse_sweeps(items: list[str] | None) -> dict:
             values = [_value(v.strip()) for v in text.split(",") if v.strip()]
         out[key] = values
     return out
-
-
-def _value(text: str):
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
 
 
 def add_validate_arguments(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -254,11 +251,10 @@ def run_validate(args: argparse.Namespace) -> int:
         except OSError as exc:
             print(f"{PROG}: error: --emit-plan {args.emit_plan!r}: {exc.strerror or exc}", file=sys.stderr)
             return 2
+        opts = f"--arch {arch} --precision {precision}" + (
+            f" --results-dir {args.results_dir}" if args.results_dir else "")
         print(f"wrote {count} runs to {args.emit_plan}; run line K with: sed -n Kp {args.emit_plan} | "
-              f"python -m validation.run_one - --arch {arch} --precision {precision}"
-              f"{' --results-dir ' + args.results_dir if args.results_dir else ''}; then: python -m "
-              f"validation.collect {args.emit_plan} --arch {arch} --precision {precision}"
-              f"{' --results-dir ' + args.results_dir if args.results_dir else ''}")
+              f"python -m validation.run_one - {opts}; then: python -m validation.collect {args.emit_plan} {opts}")
         return 0
     outcomes = execute(
         runs,
