@@ -89,7 +89,6 @@ class NeighbourList:
         self.row_start = ti.field(ti.i32, capacity + 1)
         self.nn_kernel = ti.field(ti.i32, capacity)  # row i: nbr[row_start[i] : row_start[i] + nn_kernel[i]]
         self.nbr = ti.field(ti.i32, self.entries)
-        self.overflow = ti.field(ti.i32, ())
         self.max_count = ti.field(ti.i32, ())
 
     @staticmethod
@@ -132,38 +131,45 @@ class NeighbourList:
 
     # -- build ------------------------------------------------------------------------------------
     @ti.kernel
-    def _count(self, x: ti.template(), n: ti.i32):
+    def _sort(self, x: ti.template(), n: ti.i32, slack: ti.i32) -> ti.i32:
+        """The counting sort of the particles by cell (``sorted``, ``cell_start``), then the row starts of the
+        lists from the last counts; returns the entries the rows need. One kernel, one launch: its top-level
+        loops run in order, and a Python launch costs ≈ 0.15 ms on this VM, more than a small system's sort."""
+        self.max_count[None] = 0
         for c in range(self.total_cells):
             self.cell_count[c] = 0
         for i in range(n):
             c = self.linear(self.cell_of(x[i]))
             self.particle_cell[i] = c
             ti.atomic_add(self.cell_count[c], 1)
-
-    @ti.kernel
-    def _scan(self):
         ti.loop_config(serialize=True)
-        for c in range(self.total_cells):
+        for c in range(self.total_cells):  # exclusive scan
             if c == 0:
                 self.cell_start[0] = 0
             self.cell_start[c + 1] = self.cell_start[c] + self.cell_count[c]
         for c in range(self.total_cells):
             self.cell_fill[c] = self.cell_start[c]
+        if ti.static(self.deterministic):
+            ti.loop_config(serialize=True)  # serial scatter: the same order every run, bit-identical sums
+            for i in range(n):
+                c = self.particle_cell[i]
+                self.sorted[self.cell_fill[c]] = i
+                self.cell_fill[c] += 1
+        else:
+            for i in range(n):
+                c = self.particle_cell[i]
+                slot = ti.atomic_add(self.cell_fill[c], 1)
+                self.sorted[slot] = i
+        return self._plan_rows(n, slack)
 
-    @ti.kernel
-    def _scatter_serial(self, n: ti.i32):
+    @ti.func
+    def _plan_rows(self, n, slack):
         ti.loop_config(serialize=True)
         for i in range(n):
-            c = self.particle_cell[i]
-            self.sorted[self.cell_fill[c]] = i
-            self.cell_fill[c] += 1
-
-    @ti.kernel
-    def _scatter_parallel(self, n: ti.i32):
-        for i in range(n):
-            c = self.particle_cell[i]
-            slot = ti.atomic_add(self.cell_fill[c], 1)
-            self.sorted[slot] = i
+            if i == 0:
+                self.row_start[0] = 0
+            self.row_start[i + 1] = self.row_start[i] + self.nn_kernel[i] + slack
+        return self.row_start[n]
 
     @ti.func
     def cell_range(self, ci, k):
@@ -196,22 +202,18 @@ class NeighbourList:
     @ti.kernel
     def _plan(self, n: ti.i32, slack: ti.i32) -> ti.i32:
         """Row starts from the counts in ``nn_kernel`` plus ``slack`` each; returns the entries needed."""
-        ti.loop_config(serialize=True)
-        for i in range(n):
-            if i == 0:
-                self.row_start[0] = 0
-            self.row_start[i + 1] = self.row_start[i] + self.nn_kernel[i] + slack
-        return self.row_start[n]
+        return self._plan_rows(n, slack)
 
     @ti.kernel
     def _lists(self, x: ti.template(), n: ti.i32, fill: ti.template(), summed: ti.template(),
-               pair: ti.template()):
+               pair: ti.template()) -> ti.i32:
         """One pass over the neighbouring cells: the neighbours inside the kernel radius, written into each
-        row's room (``fill``) or only counted; ``nn_kernel`` gets the count, ``overflow`` whether a row's
-        count exceeded its room. ``summed``: also a pair sum over the same walk by ``pair``, the wider range
+        row's room (``fill``) or only counted; ``nn_kernel`` gets the count; returns the number of rows whose
+        count exceeded their room (0 when only counting). ``summed``: also a pair sum over the same walk by ``pair``, the wider range
         ``pair.range`` included (the pairwise force, capillary.PairwiseForce: one walk of the cells instead
         of two)."""
         rk2 = self.kernel_radius * self.kernel_radius
+        outgrown = 0
         for i in range(n):
             ci = self.cell_of(x[i])
             start = self.row_start[i]
@@ -237,9 +239,10 @@ class NeighbourList:
             ti.atomic_max(self.max_count[None], nk)
             if ti.static(fill):
                 if nk > room:
-                    self.overflow[None] = 1
+                    outgrown += 1
             if ti.static(summed):
                 pair.store(i, acc)
+        return outgrown
 
     @ti.kernel
     def _count_within(self, x: ti.template(), n: ti.i32, out: ti.types.ndarray()):
@@ -266,18 +269,9 @@ class NeighbourList:
         """Cells by counting sort, then the kernel-neighbour rows in one pass, sized by the last counts
         (a second pass, sized by this step's counts, where a row outgrew its room: the first build, a
         restart, a local compression). ``pair``: a pair sum computed in the same walk (see ``_lists``)."""
-        self.max_count[None] = 0
-        self._count(x, n)
-        self._scan()
-        if self.deterministic:
-            self._scatter_serial(n)
-        else:
-            self._scatter_parallel(n)
-        self.overflow[None] = 0
-        self.used = self._plan(n, self.slack)
+        self.used = self._sort(x, n, self.slack)
         if self.used <= self.entries:
-            self._lists(x, n, True, pair is not None, pair)
-            if not self.overflow[None]:
+            if not self._lists(x, n, True, pair is not None, pair):
                 return
         else:
             self._lists(x, n, False, False, None)  # this step's counts
@@ -290,7 +284,6 @@ class NeighbourList:
                 f"neighbour list overflow: {needed} entries needed ({needed / max(n, 1):.1f} per particle, at "
                 f"most {self.max_count[None]}); allowed: <= {self.entries} (neighbour_capacity="
                 f"{self.neighbour_capacity} per particle; raise neighbour_capacity or check for clumping)")
-        self.overflow[None] = 0
         self.used = needed
         self._lists(x, n, True, pair is not None, pair)
 
