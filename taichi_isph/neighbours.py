@@ -209,9 +209,9 @@ class NeighbourList:
                pair: ti.template()) -> ti.i32:
         """One pass over the neighbouring cells: the neighbours inside the kernel radius, written into each
         row's room (``fill``) or only counted; ``nn_kernel`` gets the count; returns the number of rows whose
-        count exceeded their room (0 when only counting). ``summed``: also a pair sum over the same walk by ``pair``, the wider range
-        ``pair.range`` included (the pairwise force, capillary.PairwiseForce: one walk of the cells instead
-        of two)."""
+        count exceeded their room (0 when only counting). ``summed``: also a pair sum over the same walk by
+        ``pair``, the wider range ``pair.range`` included (the pairwise force, capillary.PairwiseForce: one walk
+        of the cells instead of two)."""
         rk2 = self.kernel_radius * self.kernel_radius
         outgrown = 0
         for i in range(n):

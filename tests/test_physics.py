@@ -7,7 +7,7 @@ import pytest
 
 from taichi_isph import observers, scenarios
 from taichi_isph.particles import LIQUID
-from taichi_isph.simulation import Observer
+from taichi_isph.simulation import Observer, SimulationBlewUp
 
 pytestmark = pytest.mark.slow
 RHO, SIGMA = 1000.0, 0.072
@@ -127,3 +127,27 @@ def test_sessile_contact_line_moves(ti_cpu):
     a1 = observers.contact_angle_cap(sim.liquid_positions(), level, dx)["base_half_width"]
     print(f"base half-width {a0 / dx:.1f} → {a1 / dx:.1f} dx")
     assert a1 > 1.2 * a0
+
+
+def _tall_nonwetting_bridge(dt_safety: float):
+    """The README's known instability: a 2D bridge 45 dx tall between plates of the map's 150° (β = 0.097)."""
+    sim, _ = scenarios.plate_bridge(90, gap_dx=45, adhesion_ratio=0.097, dt_safety=dt_safety)
+    return sim
+
+
+@pytest.mark.xfail(strict=True, raises=SimulationBlewUp,
+                   reason="measured 2026-12-17: the time step collapses at step 62 (README, known instability); "
+                          "tolerance: 150 steps without a blow-up")
+def test_nonwetting_tall_bridge_is_stable_at_the_default_step(ti_cpu):
+    sim = _tall_nonwetting_bridge(1.0)
+    sim.run(1.0, max_steps=150, progress=False)
+
+
+def test_nonwetting_tall_bridge_is_stable_at_three_quarters_step(ti_cpu):
+    """The workaround the blow-up message names: the same bridge at dt_safety = 0.75 runs past step 62 with
+    the liquid's speed bounded (|u|max ≈ 1 m/s from the initial rectangle's relaxation; 400 m/s at the blow-up)."""
+    sim = _tall_nonwetting_bridge(0.75)
+    sim.run(1.0, max_steps=150, progress=False)
+    print(f"|u|max = {sim.timestep.vmax:.3f} m/s, CG {sim.pressure.iterations}")
+    assert sim.steps == 150
+    assert sim.timestep.vmax < 2.0

@@ -102,6 +102,7 @@ def test_blow_up_stops_with_a_diagnostic_and_keeps_the_last_good_checkpoint(ti_c
         sim.run(20 * dt0, [Observer(dt0, kick)], output_dir=tmp_path, checkpoint_every=2 * dt0, progress=False)
     msg = str(err.value)
     assert "time step collapsed" in msg and "cfl limit" in msg and "last good checkpoint kept" in msg
+    assert "rerun with dt_safety < 1" in msg
     assert sim.t < kicked[0] + dt0  # stopped at the first step after the kick, not thousands later
     arrays, meta = load_checkpoint(tmp_path / "checkpoint.npz")
     assert meta["t"] <= kicked[0] and np.abs(arrays["v"]).max() < 10.0
