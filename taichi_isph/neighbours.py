@@ -23,13 +23,16 @@ step, is not listed (storing its partners cost 5.9 KB per particle in 3D, 60 % o
 is summed in the same walk of the cells that builds the lists (``build(x, n, pair)``), one walk instead of
 two.
 On the CPU the scatter is serialised so that the lists, and therefore every sum, are deterministic
-(bit-identical restarts).
+(bit-identical restarts). The prefix sums (cell starts, row starts) are two-level (blocks of SCAN_BLOCK), so
+that on a GPU no loop over all cells or particles runs on a single thread.
 """
 
 import math
 
 import numpy as np
 import taichi as ti
+
+SCAN_BLOCK = 1024  # entries per block of the two-level prefix sums
 
 
 @ti.data_oriented
@@ -90,6 +93,9 @@ class NeighbourList:
         self.nn_kernel = ti.field(ti.i32, capacity)  # row i: nbr[row_start[i] : row_start[i] + nn_kernel[i]]
         self.nbr = ti.field(ti.i32, self.entries)
         self.max_count = ti.field(ti.i32, ())
+        blocks = max(capacity, total) // SCAN_BLOCK + 2
+        self.block_sum = ti.field(ti.i32, blocks)  # scratch of the two-level scan (_scan_into)
+        self.block_start = ti.field(ti.i32, blocks + 1)
 
     @staticmethod
     def grid_shape(lo, hi, radius: float, reach: int) -> np.ndarray:
@@ -142,11 +148,7 @@ class NeighbourList:
             c = self.linear(self.cell_of(x[i]))
             self.particle_cell[i] = c
             ti.atomic_add(self.cell_count[c], 1)
-        ti.loop_config(serialize=True)
-        for c in range(self.total_cells):  # exclusive scan
-            if c == 0:
-                self.cell_start[0] = 0
-            self.cell_start[c + 1] = self.cell_start[c] + self.cell_count[c]
+        self._scan_into(self.cell_count, 0, self.cell_start, self.total_cells)
         for c in range(self.total_cells):
             self.cell_fill[c] = self.cell_start[c]
         if ti.static(self.deterministic):
@@ -160,16 +162,31 @@ class NeighbourList:
                 c = self.particle_cell[i]
                 slot = ti.atomic_add(self.cell_fill[c], 1)
                 self.sorted[slot] = i
-        return self._plan_rows(n, slack)
+        return self._scan_into(self.nn_kernel, slack, self.row_start, n)
 
     @ti.func
-    def _plan_rows(self, n, slack):
+    def _scan_into(self, count: ti.template(), add, start: ti.template(), m):
+        """Exclusive scan start[k] = Σ_{l<k} (count[l] + add) for k ≤ m; returns start[m]. Two levels: the
+        sums of blocks of SCAN_BLOCK entries in parallel, their offsets in one serial pass, then each block's
+        prefix in parallel: O(m/SCAN_BLOCK + SCAN_BLOCK) sequential steps on any arch, where a serial scan
+        would run m steps on one GPU thread. Integer sums: the same result as a serial scan."""
+        nblk = (m + SCAN_BLOCK - 1) // SCAN_BLOCK
+        for b in range(nblk):
+            s = 0
+            for k in range(b * SCAN_BLOCK, ti.min(m, (b + 1) * SCAN_BLOCK)):
+                s += count[k] + add
+            self.block_sum[b] = s
+        self.block_start[0] = 0
         ti.loop_config(serialize=True)
-        for i in range(n):
-            if i == 0:
-                self.row_start[0] = 0
-            self.row_start[i + 1] = self.row_start[i] + self.nn_kernel[i] + slack
-        return self.row_start[n]
+        for b in range(nblk):
+            self.block_start[b + 1] = self.block_start[b] + self.block_sum[b]
+        for b in range(nblk):
+            s = self.block_start[b]
+            for k in range(b * SCAN_BLOCK, ti.min(m, (b + 1) * SCAN_BLOCK)):
+                start[k] = s
+                s += count[k] + add
+        start[m] = self.block_start[nblk]
+        return start[m]
 
     @ti.func
     def cell_range(self, ci, k):
@@ -202,7 +219,7 @@ class NeighbourList:
     @ti.kernel
     def _plan(self, n: ti.i32, slack: ti.i32) -> ti.i32:
         """Row starts from the counts in ``nn_kernel`` plus ``slack`` each; returns the entries needed."""
-        return self._plan_rows(n, slack)
+        return self._scan_into(self.nn_kernel, slack, self.row_start, n)
 
     @ti.kernel
     def _lists(self, x: ti.template(), n: ti.i32, fill: ti.template(), summed: ti.template(),

@@ -100,3 +100,26 @@ def test_rows_that_outgrow_their_room_are_refilled(ti_cpu):
     tree = cKDTree(crowded)
     for i, row in enumerate(nl.to_numpy(n)):
         assert sorted(row.tolist()) == sorted(set(tree.query_ball_point(crowded[i], rk - 1e-12)) - {i})
+
+
+def test_two_level_scans_match_numpy(ti_cpu):
+    """The cell starts and the row starts are two-level prefix sums (blocks of SCAN_BLOCK entries): equal to
+    NumPy's cumulative sums over several blocks and a partial last one, cells and rows alike."""
+    import taichi as ti
+
+    from taichi_isph.neighbours import SCAN_BLOCK
+
+    rng = np.random.default_rng(11)
+    n = 3 * SCAN_BLOCK + 17
+    pts = rng.uniform(0, 1, size=(n, 2))
+    x = ti.Vector.field(2, float, n)
+    x.from_numpy(pts)
+    nl = NeighbourList(2, n, [0, 0], [1, 1], [False, False], 0.02, 0.02, 40, True, reach=1)
+    assert nl.total_cells > 2 * SCAN_BLOCK
+    nl.build(x, n)
+    nl.build(x, n)  # rows sized by the previous counts plus the slack
+    counts = nl.cell_count.to_numpy()
+    assert np.array_equal(nl.cell_start.to_numpy(), np.r_[0, np.cumsum(counts)])
+    rows = nl.nn_kernel.to_numpy()[:n] + nl.slack
+    assert np.array_equal(nl.row_start.to_numpy()[: n + 1], np.r_[0, np.cumsum(rows)])
+    assert nl.used == rows.sum()
