@@ -381,6 +381,10 @@ class AggregationMultigrid:
 
     @ti.kernel
     def _coarse_serial(self, last: ti.i32):
+        self._coarse_serial_task(last)
+
+    @ti.func
+    def _coarse_serial_task(self, last):
         """The whole coarse cycle (level 1 to ``last`` and back) in one serial task."""
         ti.loop_config(serialize=True)
         for _ in range(1):
@@ -410,12 +414,20 @@ class AggregationMultigrid:
 
     @ti.kernel
     def _fine_restrict(self):
+        self._fine_restrict_loop()
+
+    @ti.func
+    def _fine_restrict_loop(self):
         """Additive form: f_1 = Pᵀ r."""
         for I in range(self.cells[0]):
             self._restrict_fine(I, self.ppe.r)
 
     @ti.kernel
     def _fine_add(self, n: ti.i32) -> float:
+        return self._fine_add_loop(n)
+
+    @ti.func
+    def _fine_add_loop(self, n):
         """Additive form: z = ω D⁻¹ r + CORRECTION · P x_1; returns r·z."""
         ppe = self.ppe
         rz = 0.0
@@ -424,6 +436,24 @@ class AggregationMultigrid:
                 ppe.z[i] = OMEGA * ppe.r[i] / ppe.diag[i] + CORRECTION * self.x[self.agg[i]]
                 rz += ppe.r[i] * ppe.z[i]
         return rz
+
+    @property
+    def in_one_task(self) -> bool:
+        """Whether the whole application (additive, coarse cycle serial) can run inside a caller's kernel
+        (``apply_tasks``): the PPE's CG then updates and preconditions in one launch."""
+        return ADDITIVE and self.serial_coarse
+
+    @property
+    def serial_coarse(self) -> bool:
+        return self.on_cpu and self.total <= SERIAL_CELLS
+
+    @ti.func
+    def apply_tasks(self, n):
+        """z = M⁻¹ r inside a kernel (where ``in_one_task``): restriction, serial coarse cycle, prolongation and
+        the fine smoothing as consecutive top-level tasks; returns r·z."""
+        self._fine_restrict_loop()
+        self._coarse_serial_task(self.levels - 1)
+        return self._fine_add_loop(n)
 
     def apply(self, n: int) -> float:
         """z = M⁻¹ r (the PPE's r and z fields); returns r·z."""
@@ -438,7 +468,7 @@ class AggregationMultigrid:
     def _coarse_cycle(self) -> None:
         """The V-cycle below the particles: level 1 down to the coarsest and back (x_1 from f_1)."""
         last = self.levels - 1
-        if self.on_cpu and self.total <= SERIAL_CELLS:
+        if self.serial_coarse:
             self._coarse_serial(last)
             return
         for lvl in range(last):

@@ -229,7 +229,8 @@ class PressureProjection:
 
     @ti.kernel
     def _cg_matvec(self, n: ti.i32, beta: float) -> float:
-        """d ← z + β d, then q = A d; returns d·q."""
+        """d ← z + β d, then q = A d; returns d·q: the first half of ``_cg_iteration`` alone, whose memory
+        bandwidth bench/engine.py measures."""
         for i in range(n):
             self._direction_row(i, beta)
         dq = 0.0
@@ -238,13 +239,27 @@ class PressureProjection:
         return dq
 
     @ti.kernel
-    def _cg_update(self, n: ti.i32, alpha: float) -> ti.types.vector(2, float):
-        rz, rr = 0.0, 0.0
+    def _cg_iteration(self, n: ti.i32, beta: float, rz: float, mg: ti.template()) -> ti.types.vector(3, float):
+        """One PCG iteration in one launch (a launch costs ≈ 0.25 ms on this VM; the separate kernels took two
+        per iteration with Jacobi, five with the multigrid): d ← z + β d, q = A d, α = rz/(d·q), p += α d,
+        r −= α q, z = M⁻¹ r (Jacobi, or the multigrid V-cycle where ``mg``: ``mg.in_one_task``); returns
+        (d·q, r·z, r·r). A breakdown (d·q ≤ 0) leaves p and r as they were (α = 0)."""
+        for i in range(n):
+            self._direction_row(i, beta)
+        dq = 0.0
+        for i in range(n):
+            dq += self._product_row(i)
+        alpha = 0.0
+        if dq > 0.0:
+            alpha = rz / dq
+        rz_new, rr = 0.0, 0.0
         for i in range(n):
             a, b = self._update_row(i, alpha)
-            rz += a
+            rz_new += a
             rr += b
-        return ti.Vector([rz, rr])
+        if ti.static(mg):
+            rz_new = self.mg.apply_tasks(n)
+        return ti.Vector([dq, rz_new, rr])
 
     @ti.kernel
     def _cg_serial(self, n: ti.i32, tol: float, max_iter: ti.i32) -> ti.types.vector(2, float):
@@ -306,17 +321,16 @@ class PressureProjection:
         bnorm = max(np.sqrt(bb), 1e-300)
         it, rnorm = 0, np.sqrt(max(rz, 0.0))
         rr, beta = None, 0.0
+        fused = mg is not None and mg.in_one_task  # V-cycle inside the iteration's kernel (runs before the test)
         while it < self.max_iter:
-            dq = self._cg_matvec(n, beta)
+            dq, rz_new, rr = self._cg_iteration(n, beta, rz, fused)
             if dq <= 0.0:
                 break
-            alpha = rz / dq
-            rz_new, rr = self._cg_update(n, alpha)
             it += 1
             rnorm = np.sqrt(rr)
             if rnorm <= self.tol * bnorm:
                 break
-            if mg is not None:
+            if mg is not None and not fused:
                 rz_new = mg.apply(n)
             beta, rz = rz_new / rz, rz_new
         self.iterations = it

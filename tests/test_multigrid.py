@@ -121,10 +121,12 @@ def test_v_cycle_is_symmetric_positive_definite(drop, additive, monkeypatch):
     assert u @ Mu > 0 and v @ Mv > 0
 
 
-def test_multigrid_solve_matches_jacobi_in_fewer_iterations(ti_cpu):
+def test_multigrid_solve_matches_jacobi_in_fewer_iterations(ti_cpu, monkeypatch):
     """A free 2D drop of 7,800 particles (R = 50 dx), the step's solve from the last pressures (the warm
     start of a run): the same pressures to the solver's tolerance, in fewer iterations (the gain grows with
-    the drop: 2D 1e5 particles, 168 against 30 per step in bench runs)."""
+    the drop: 2D 1e5 particles, 168 against 30 per step in bench runs). The V-cycle inside the CG
+    iteration's kernel (CPU, serial coarse cycle) and as separate kernels level by level (the GPU's path)
+    take the same iterations to the same pressures."""
     from taichi_isph import LIQUID, geometry
     from taichi_isph.calibration import drop_params
     from taichi_isph.simulation import Simulation
@@ -140,13 +142,19 @@ def test_multigrid_solve_matches_jacobi_in_fewer_iterations(ti_cpu):
     out = {}
     mg = pr.mg
     assert mg is not None and mg.levels >= 3
-    for name, pre in (("jacobi", None), ("multigrid", mg)):
+    for name, pre, serial_cells in (("jacobi", None, multigrid.SERIAL_CELLS), ("multigrid", mg, multigrid.SERIAL_CELLS),
+                                    ("multigrid", mg, 0)):
+        monkeypatch.setattr(multigrid, "SERIAL_CELLS", serial_cells)
         upload(sim.particles.p, p0)  # warm start from the last step, as in a run
         pr.mg = pre
+        assert pre is None or pre.in_one_task == (serial_cells > 0)
         pr.solve(sim.dt, n, sim.gravity)
         assert pr.method == name
-        out[name] = (pr.iterations, pr.residual, sim.particles.p.to_numpy()[:n])
+        out[name if serial_cells else "levelwise"] = (pr.iterations, pr.residual, sim.particles.p.to_numpy()[:n])
     pr.mg = mg
+    it_l, _, p_l = out["levelwise"]
+    assert it_l == out["multigrid"][0]
+    assert np.abs(p_l - out["multigrid"][2]).max() <= 1e-12 * np.abs(p_l).max()
     (it_j, res_j, p_j), (it_m, res_m, p_m) = out["jacobi"], out["multigrid"]
     print(f"warm-start CG iterations: Jacobi {it_j}, multigrid {it_m}")
     assert res_j <= pr.tol and res_m <= pr.tol
