@@ -39,6 +39,11 @@ COARSEST_CELLS = 64    # stop coarsening at this many cells
 ADDITIVE = True        # fine level: z = ω D⁻¹ r + P (V-cycle below); False: smoothed (two more products)
 SERIAL_CELLS = 30_000  # coarse cycles over at most this many cells (all levels) run as one serial task
 AUTO_ACROSS = 12.0     # cg_preconditioner="auto": multigrid once N^(1/d) particles span this many aggregates
+# the V-cycle runs inside the CG iteration's kernel up to this many particles (one launch per iteration instead of
+# four more, ≈ 0.25 ms each here). Measured 2026-12-17, 2D drops, 2 threads, ms per step, separate vs inside:
+# 2.5e4 particles 104 / 95 vs 88 / 87; 5e4 205 / 188 vs 220 / 188; 1e5 406 / 401 vs 424 / 407 (the tasks take
+# as long in both, by the kernel profiler; the larger fused kernel loses between them, not understood)
+FUSED_MAX_PARTICLES = 50_000
 
 
 def level_grids(ncell, block: int, periodic, max_cells: int):
@@ -437,11 +442,11 @@ class AggregationMultigrid:
                 rz += ppe.r[i] * ppe.z[i]
         return rz
 
-    @property
-    def in_one_task(self) -> bool:
-        """Whether the whole application (additive, coarse cycle serial) can run inside a caller's kernel
-        (``apply_tasks``): the PPE's CG then updates and preconditions in one launch."""
-        return ADDITIVE and self.serial_coarse
+    def in_one_task(self, n: int) -> bool:
+        """Whether to run the whole application inside the CG iteration's kernel (``apply_tasks``): additive,
+        coarse cycle serial, and at most FUSED_MAX_PARTICLES particles, where the four launches it saves per
+        iteration outweigh the work (see FUSED_MAX_PARTICLES)."""
+        return ADDITIVE and self.serial_coarse and n <= FUSED_MAX_PARTICLES
 
     @property
     def serial_coarse(self) -> bool:

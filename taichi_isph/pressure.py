@@ -242,7 +242,7 @@ class PressureProjection:
     def _cg_iteration(self, n: ti.i32, beta: float, rz: float, mg: ti.template()) -> ti.types.vector(3, float):
         """One PCG iteration in one launch (a launch costs ≈ 0.25 ms on this VM; the separate kernels took two
         per iteration with Jacobi, five with the multigrid): d ← z + β d, q = A d, α = rz/(d·q), p += α d,
-        r −= α q, z = M⁻¹ r (Jacobi, or the multigrid V-cycle where ``mg``: ``mg.in_one_task``); returns
+        r −= α q, z = M⁻¹ r (Jacobi, or the multigrid V-cycle where ``mg``: ``mg.in_one_task(n)``); returns
         (d·q, r·z, r·r). A breakdown (d·q ≤ 0) leaves p and r as they were (α = 0)."""
         for i in range(n):
             self._direction_row(i, beta)
@@ -321,7 +321,7 @@ class PressureProjection:
         bnorm = max(np.sqrt(bb), 1e-300)
         it, rnorm = 0, np.sqrt(max(rz, 0.0))
         rr, beta = None, 0.0
-        fused = mg is not None and mg.in_one_task  # V-cycle inside the iteration's kernel (runs before the test)
+        fused = mg is not None and mg.in_one_task(n)  # V-cycle inside the iteration's kernel (runs before the test)
         while it < self.max_iter:
             dq, rz_new, rr = self._cg_iteration(n, beta, rz, fused)
             if dq <= 0.0:

@@ -147,7 +147,7 @@ def test_multigrid_solve_matches_jacobi_in_fewer_iterations(ti_cpu, monkeypatch)
         monkeypatch.setattr(multigrid, "SERIAL_CELLS", serial_cells)
         upload(sim.particles.p, p0)  # warm start from the last step, as in a run
         pr.mg = pre
-        assert pre is None or pre.in_one_task == (serial_cells > 0)
+        assert pre is None or pre.in_one_task(n) == (serial_cells > 0)
         pr.solve(sim.dt, n, sim.gravity)
         assert pr.method == name
         out[name if serial_cells else "levelwise"] = (pr.iterations, pr.residual, sim.particles.p.to_numpy()[:n])
