@@ -193,6 +193,8 @@ class PairwiseForce:
         self.strengths = strengths
         self.s_ll[None] = strengths.s_ll
         self.s_sl[None] = strengths.s_sl
+        if not self.active:  # no walk will write a_pf: it stays 0 for the Simulation's step and the wall rows
+            self.ps.a_pf.fill(0.0)
 
     @ti.func
     def _pair(self, i, j, r_ij, s_ll, s_sl):
@@ -216,7 +218,8 @@ class PairwiseForce:
         """False with s_ll = s_sl = 0 (no surface tension): the force is zero and needs no walk."""
         return not (self.strengths.s_ll == 0.0 and self.strengths.s_sl == 0.0)
 
-    # -- the pair sum inside the neighbour walk (NeighbourList.build(x, n, pair=self)) -------------
+    # -- the pair sum inside the neighbour walk (NeighbourList.build(x, n, pair=self)); the Simulation's
+    # step adds a_pf to the acceleration in its predictor ------------------------------------------
     @property
     def range(self) -> float:
         return self.rc
@@ -229,19 +232,6 @@ class PairwiseForce:
     @ti.func
     def store(self, i, f):
         self.ps.a_pf[i] = f * self.inv_m
-
-    @ti.kernel
-    def _apply(self, n: ti.i32):
-        for i in range(n):
-            self.ps.a[i] += self.ps.a_pf[i]
-
-    def apply(self, n: int) -> None:
-        """a_i += a_pf_i, the force summed in the last neighbour build (``build(x, n, pair=self)``; the
-        Simulation's step: one cell walk for the lists and the force), or zero when not ``active``."""
-        if not self.active:
-            self.ps.a_pf.fill(0.0)
-            return
-        self._apply(n)
 
     # -- standalone ----------------------------------------------------------------------------------
     def add(self, n: int) -> None:

@@ -90,8 +90,8 @@ class PressureProjection:
         return -2.0 * self.mass / self.rho0**2 * r * kernels.dw_dr(r, self.h, self.a_d) / (
             r * r + 0.01 * self.h * self.h)
 
-    @ti.kernel
-    def density(self, n: ti.i32):
+    @ti.func
+    def _density(self, n):
         """Kernel-summation density ρ_i = Σ_j m W_ij (all kinds), for the density-invariance term."""
         x = ti.static(self.ps.x)
         nb = self.nb
@@ -107,9 +107,11 @@ class PressureProjection:
     def _assemble(self, n: ti.i32, dt: float, g: ti.template()):
         """Liquid rows: the PPE. Solid rows (solid particles with liquid in their support): the B-weighted
         hydrostatic extrapolation Σ_f B_wf (p_w − p_f) = Σ_f B_wf ρ (g + a_f^pf − a_w)·(x_w − x_f),
-        solved together with the liquid so that the matrix stays symmetric and nothing is lagged."""
+        solved together with the liquid so that the matrix stays symmetric and nothing is lagged. First ρ_i
+        (stored in ``ps.rho``), in the same launch."""
         x, v, kind = ti.static(self.ps.x, self.ps.v, self.ps.kind)
         nb = self.nb
+        self._density(n)
         for i in range(n):
             solved = 1 if kind[i] == LIQUID else 0
             if kind[i] != LIQUID:
@@ -299,13 +301,14 @@ class PressureProjection:
         return ti.Vector([ti.cast(it, float), rel])
 
     def solve(self, dt: float, n: int, gravity) -> None:
-        """Assemble and solve the PPE with the wall pressures; p warm-starts from the previous step. Systems
-        of at most ``cg_serial_entries`` kernel-neighbour entries run the solve as one serial kernel, larger
-        ones as two parallel kernels per CG iteration with the scalars on the host. Measured on this 2-core
-        VM (2026-12-17, 2 threads, ms per step, serial vs parallel): a 2D sessile drop of 1,160 particles
-        (5.1e4 entries) 10.9 vs 37.7, 2D drops of 2e3 / 1e4 / 3e4 particles (9.3e4 / 4.9e5 / 1.5e6 entries)
-        12.8 vs 28.6, 42 vs 67, 192 vs 202; 3D drops of 4e3 / 1e4 (8.5e5 / 2.2e6) 59 vs 53, 154 vs 154:
-        a parallel loop's dispatch there costs 0.1–0.3 ms, two per iteration. Larger systems precondition
+        """Assemble (with ρ_i at x^n) and solve the PPE with the wall pressures; p warm-starts from the previous
+        step. Systems of at most ``cg_serial_entries`` kernel-neighbour entries run the solve as one serial
+        kernel, larger ones as one launch of parallel loops per CG iteration with the scalars on the host.
+        Measured on this 2-core VM (2026-12-17, 2 threads, ms per step, serial vs parallel, when the parallel
+        iteration took two launches): a 2D sessile drop of 1,160 particles (5.1e4 entries) 10.9 vs 37.7, 2D
+        drops of 2e3 / 1e4 / 3e4 particles (9.3e4 / 4.9e5 / 1.5e6 entries) 12.8 vs 28.6, 42 vs 67, 192 vs 202;
+        3D drops of 4e3 / 1e4 (8.5e5 / 2.2e6) 59 vs 53, 154 vs 154: a parallel loop's dispatch there costs
+        0.1–0.3 ms, three per iteration. Larger systems precondition
         the CG with the aggregation multigrid's V-cycle where ``self.mg`` exists (multigrid.py), else Jacobi."""
         self._assemble(n, dt, gravity)
         if self.nb.used <= self.serial_cg_entries:

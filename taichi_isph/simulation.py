@@ -92,12 +92,10 @@ class Simulation:
         dt = self.timestep.limit(n)
         pair = self.capillary if self.capillary.active else None
         self.neighbours.build(self.particles.x, n, pair)   # neighbours at x^n; pairwise force eq. 3 → a_pf
-        self.pressure.density(n)                           # ρ_i for the density-invariance term
         self._gravity(n)                                   # a = g
         self.viscosity.add(n)                              # + viscosity (Morris: eq. 2)
-        self.capillary.apply(n)                            # + pairwise force
-        self._predict(n, dt)                               # u* = u^n + Δt a
-        self.pressure.solve(dt, n, self.gravity)           # PPE with free-surface diagonal and wall rows
+        self._predict(n, dt)                               # + pairwise force a_pf; u* = u^n + Δt a
+        self.pressure.solve(dt, n, self.gravity)           # ρ_i; PPE with free-surface diagonal and wall rows
         self.pressure.correct(n, dt)                       # u^{n+1} = u* − Δt ∇p/ρ
         if self.bodies is not None:
             self.bodies.advance(dt)                        # grain force → Newton–Euler + DEM → move body particles
@@ -113,8 +111,11 @@ class Simulation:
 
     @ti.kernel
     def _predict(self, n: ti.i32, dt: float):
+        """a_i += a_pf_i (the pairwise force summed in the neighbour walk; 0 without surface tension), then
+        u* = u^n + Δt a for the liquid; u^n kept in v0."""
         ps = self.particles
         for i in range(n):
+            ps.a[i] += ps.a_pf[i]
             ps.v0[i] = ps.v[i]
             if ps.kind[i] == LIQUID:
                 ps.v[i] += dt * ps.a[i]

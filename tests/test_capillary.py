@@ -126,9 +126,7 @@ def test_force_summed_in_the_neighbour_walk_equals_its_own_walk(ti_cpu, dim):
     sim.capillary.add(n)
     own = sim.particles.a_pf.to_numpy()[:n]
     assert np.abs(own).max() > 0
+    np.testing.assert_array_equal(sim.particles.a.to_numpy()[:n], own)  # add: a += the same term
     sim.particles.a_pf.fill(0)
     sim.neighbours.build(sim.particles.x, n, sim.capillary)
     np.testing.assert_array_equal(sim.particles.a_pf.to_numpy()[:n], own)
-    sim.particles.a.fill(0)
-    sim.capillary.apply(n)
-    np.testing.assert_array_equal(sim.particles.a.to_numpy()[:n], own)
