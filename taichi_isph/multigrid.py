@@ -31,6 +31,8 @@ import math
 import numpy as np
 import taichi as ti
 
+from . import runtime
+
 OMEGA = 2.0 / 3.0      # damped-Jacobi weight (λmax(D⁻¹A) ≤ 2 for these M-matrices)
 SWEEPS = 1             # ν: smoothing sweeps before and after each coarse correction
 CORRECTION = 1.5       # scale of the coarse-grid correction (measured: 1.3–1.7 alike, 1.0 and 2.0 worse)
@@ -77,7 +79,7 @@ class AggregationMultigrid:
         self.block = int(block)
         self.aggregate_edge_dx = float(aggregate_edge_dx)  # edge of a level-1 aggregate in particle spacings
         self.auto = bool(auto)
-        self.on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)  # the serial coarse cycle: CPU only
+        self.on_cpu = runtime.on_cpu()  # the serial coarse cycle: CPU only
         self.levels = len(grids)  # coarse levels 1..levels, stored at index l − 1
         self.cells = [int(np.prod(g)) for g in grids]
         base = np.concatenate([[0], np.cumsum(self.cells)]).astype(int)

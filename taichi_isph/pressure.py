@@ -29,7 +29,7 @@ Pressure gradient: the symmetric, momentum-conserving form (paper eq. 2)
 import numpy as np
 import taichi as ti
 
-from . import kernels
+from . import kernels, runtime
 from .multigrid import AggregationMultigrid
 from .particles import BODY, LIQUID
 
@@ -79,8 +79,7 @@ class PressureProjection:
         self.residual = 0.0
         self.method = ""  # how the last solve ran: "serial" (Jacobi), "jacobi" or "multigrid"
         # the serial solve pays on a CPU's thread pool only: on a GPU one thread would run it (never serial)
-        on_cpu = ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
-        self.serial_cg_entries = params.cg_serial_entries if on_cpu else -1
+        self.serial_cg_entries = params.cg_serial_entries if runtime.on_cpu() else -1
         self.mg = AggregationMultigrid.build(self, params)  # None: Jacobi (see multigrid.py)
 
     # -- B_ij -------------------------------------------------------------------------------------

@@ -24,6 +24,14 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, 
             default_fp=ti.f64 if precision == "f64" else ti.f32,
             random_seed=0, log_level=ti.WARN if quiet else ti.INFO, **kw)
     backend = str(ti.lang.impl.current_cfg().arch).removeprefix("Arch.")
-    if arch == "gpu" and backend in ("x64", "arm64"):
+    if arch == "gpu" and on_cpu():
         raise RuntimeError(f"arch=gpu requested but Taichi started on {backend}: no usable GPU")
     return backend
+
+
+def on_cpu() -> bool:
+    """Whether the initialised Taichi runs on a CPU backend: there serial tasks pay (a thread pool's dispatch
+    costs more than a small loop) and are deterministic; on a GPU a serial task is one thread."""
+    import taichi as ti
+
+    return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import taichi as ti
 
-from . import capillary
+from . import capillary, runtime
 from .neighbours import NeighbourList
 from .params import SimParams
 from .particles import KIND_NAMES, LIQUID, Particles
@@ -61,7 +61,7 @@ class Simulation:
         self.neighbours = NeighbourList(
             d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
             kernel_radius=2.0 * params.h, neighbour_capacity=k_cap, reach=2 if d == 3 and dense else 1,
-            deterministic=ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64))
+            deterministic=runtime.on_cpu())
         self.gravity = ti.Vector.field(d, float, ())
         self.gravity[None] = params.gravity
         profile = capillary.get_profile(params.profile)
