@@ -252,8 +252,8 @@ class PairwiseForce:
         for i in range(n):
             f = ti.Vector.zero(float, x.n)
             ci = nb.cell_of(x[i])
-            for c in range(nb.n_around):  # r_c > 2h: the cells, not the kernel lists
-                start, end = nb.cell_range(ci, c)
+            for c in range(nb.n_segments):  # r_c > 2h: the cells, not the kernel lists
+                start, end = nb.segment(ci, c)
                 for s in range(start, end):
                     j = nb.sorted[s]
                     r_ij = nb.disp(x[i], x[j])

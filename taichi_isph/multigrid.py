@@ -26,7 +26,6 @@ Measured 2026-12-17 (2 threads, Jacobi then multigrid in one process, ms per ste
 False) needs fewer iterations (2D 1e5: 18) but two more products each: 624 ms against 439.
 """
 
-import math
 
 import numpy as np
 import taichi as ti
@@ -109,7 +108,8 @@ class AggregationMultigrid:
         if params.cg_preconditioner == "jacobi" or not ppe.stored:
             return None
         edge = (np.asarray(params.domain_hi, float) - np.asarray(params.domain_lo, float)) / nb.ncell_np
-        block = max(1, math.ceil(2.0 * params.h / float(edge.min()) - 1e-9))
+        # level-1 aggregates: blocks of reach^d cells, each ≥ the walk's radius ≥ 2h across (r_c: 6 dx)
+        block = nb.reach
         grids = level_grids(nb.ncell_np, block, nb.periodic, max_cells=max(ppe.ps.capacity, 64))
         if grids is None:
             return None

@@ -1,14 +1,17 @@
 """Cell-list neighbour search by counting sort, periodic in any chosen axes.
 
 The cell edge is ≥ radius/reach, with radius the largest interaction range (r_c of the pairwise
-force), so every neighbour lies in the (2 reach + 1)^d surrounding cells; reach = 2 scans 42 % fewer
-candidates than reach = 1 in 3D (125 cells of (r_c/2)³ against 27 of r_c³). Measured (2 threads,
-2026-12-14): the 3D step at 1e5 particles is 16 % faster with reach 2, the 2D step 12 % slower (the
-candidates fall only from 324 to 225 there, for 25 cells instead of 9), so the Simulation uses 2 in 3D
-and 1 in 2D, and 1 in a sparse 3D domain too (more than 2 cells of r_c/2 per particle, e.g. the wet
-collision's box around two grain shells: 3.0e8 such cells for 2e4 particles). Positions outside
-the grid box on a non-periodic axis are clamped into the edge cells: clamping is 1-Lipschitz on the
-cell index, so the search stays exact.
+force), so every neighbour lies in the (2 reach + 1)^d surrounding cells, walked as (2 reach + 1)^(d−1)
+runs of consecutive cells along axis 0 (``segment``), each run trimmed to the cells that can hold a
+neighbour. The candidates fall with reach: 3D 27 r_c³ (reach 1), 15.6 r_c³ (2), 11.5 r_c³ (3: 311 of 343
+cells); 2D 9, 6.25, 5.4 r_c². Measured (2 threads, kernel profiler or ms per step): in 3D reach 2 made the
+step at 1e5 particles 16 % faster than reach 1 (2026-12-14, cell by cell), and reach 3 in runs the walk 5–12 %
+and the step ≈ 6 % faster than reach 2 (2026-12-17, 9.3e3 and 4.4e4 particles); in 2D, cell by cell, reach 2
+was 12 % slower than 1 (25 loop starts instead of 9), but in runs (5 instead of 3) its walk is ≈ 15 % faster
+(2026-12-17, 6.4e3 and 4e4 particles). So the Simulation walks reach 3 in 3D and 2 in 2D, or a coarser grid
+where that one would exceed ``simulation.MAX_CELLS_PER_PARTICLE`` (a sparse domain, e.g. the wet collision's
+box around two grain shells). Positions outside the grid box on a non-periodic axis are clamped into the
+edge cells: clamping is 1-Lipschitz on the cell index, so the search and the runs' trimming stay exact.
 Each step the neighbours inside the kernel support 2h are listed once and reused by every
 kernel-weighted pair loop, including every CG iteration. The lists are stored compressed (CSR): row i
 holds ``nn_kernel[i]`` entries from ``row_start[i]`` on, its room sized by the previous step's count plus a
@@ -52,8 +55,8 @@ class NeighbourList:
         if reach not in (1, 2, 3):
             raise ValueError(f"reach={reach} not allowed; allowed: 1, 2 or 3 cells per interaction radius")
         self.reach = int(reach)
-        self.n_around = (2 * self.reach + 1) ** dim  # cells walked around each particle's own
-        ncell = self.grid_shape(lo, hi, radius, reach)
+        self.n_segments = 2 * (2 * self.reach + 1) ** (dim - 1)  # runs of cells walked around a particle's own
+        ncell = self.grid_shape(lo, hi, radius, reach, self.periodic)
         for a in range(dim):
             if self.periodic[a] and ncell[a] < 2 * reach + 1:
                 raise ValueError(
@@ -98,10 +101,16 @@ class NeighbourList:
         self.block_start = ti.field(ti.i32, blocks + 1)
 
     @staticmethod
-    def grid_shape(lo, hi, radius: float, reach: int) -> np.ndarray:
-        """Cells per axis, each of edge ≥ radius/reach, in the box [lo, hi]."""
+    def grid_shape(lo, hi, radius: float, reach: int, periodic=None) -> np.ndarray:
+        """Cells per axis, each of edge ≥ radius/reach, in the box [lo, hi]. A periodic axis holds a multiple
+        of ``reach`` cells (when it holds more than 2 reach + 1), so that blocks of ``reach`` cells, ≈ radius
+        across, tile it: the multigrid's level-1 aggregates (multigrid.py) need that on a periodic axis."""
         length = np.asarray(hi, float) - np.asarray(lo, float)
-        return np.maximum(np.floor(length / (radius / reach)).astype(int), 1)
+        ncell = np.maximum(np.floor(length / (radius / reach)).astype(int), 1)
+        for a, per in enumerate(periodic or ()):
+            if per and ncell[a] > 2 * reach + 1:
+                ncell[a] -= ncell[a] % reach
+        return ncell
 
     @staticmethod
     def grid_cells(lo, hi, radius: float, reach: int) -> int:
@@ -189,25 +198,61 @@ class NeighbourList:
         return start[m]
 
     @ti.func
-    def cell_range(self, ci, k):
-        """[start, end) in ``sorted`` of the k-th cell around cell ``ci``, k in range(self.n_around)
-        (wrapped on periodic axes; empty beyond an open edge). A runtime loop, not unrolled: 125 copies
-        of a pair loop (reach 2 in 3D) take LLVM minutes to compile."""
+    def segment(self, ci, k):
+        """[start, end) in ``sorted`` of the k-th run of cells around cell ``ci``, k in range(self.n_segments).
+        The cells around ``ci`` form (2 reach + 1)^(d−1) rows along axis 0, whose cells are consecutive in
+        ``sorted`` (stride 1): each row is one run, or two where it wraps on a periodic axis 0 (k even: the
+        first, k odd: the second, empty when the row does not wrap). The runs visit the cells in the same
+        order as a walk of the (2 reach + 1)^d cells one by one, so every sum is the same to the bit, with
+        2 reach + 1 times fewer loop starts. A runtime loop, not unrolled: 125 copies of a pair loop (reach
+        2 in 3D) take LLVM minutes to compile."""
         w = 2 * self.reach + 1
+        row, second = k // 2, k % 2
         cj = ci
         inside = True
-        q = k
-        for a in ti.static(range(self.dim)):
-            cj[a] += q % w - self.reach
+        q = row
+        u2 = 0  # Σ over the other axes of (|offset| − 1)₊²: the row's distance from the particle's cell, in cells
+        for a in ti.static(range(1, self.dim)):
+            off = q % w - self.reach
             q //= w
+            cj[a] += off
+            u2 += ti.max(ti.abs(off) - 1, 0) ** 2
             if ti.static(self.periodic[a]):
                 cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
             elif cj[a] < 0 or cj[a] >= self.ncell[a]:
                 inside = False
+        # the row's cells [−ext, ext] along axis 0: a cell of offsets d is ≥ sqrt(Σ (|d_a| − 1)₊²) cells of edge
+        # ≥ radius/reach from any point of the particle's cell, so cells with Σ (|d_a| − 1)₊² ≥ reach² hold no
+        # neighbour (reach 3 in 3D: 311 of the 343 cells remain; none is dropped at reach 1 or 2)
+        ext = self.reach
+        while ext >= 0 and ti.max(ext - 1, 0) ** 2 + u2 >= self.reach**2:
+            ext -= 1
+        if ext < 0:
+            inside = False
+        lo, hi = ci[0] - ext, ci[0] + ext  # cells [lo, hi] along axis 0
+        n0 = self.ncell[0]
+        if ti.static(self.periodic[0]):
+            if lo < 0:  # wraps below: [lo + n0, n0 − 1], then [0, hi]
+                if second == 0:
+                    lo, hi = lo + n0, n0 - 1
+                else:
+                    lo = 0
+            elif hi >= n0:  # wraps above: [lo, n0 − 1], then [0, hi − n0]
+                if second == 0:
+                    hi = n0 - 1
+                else:
+                    lo, hi = 0, hi - n0
+            elif second == 1:
+                inside = False
+        else:
+            lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
+            if second == 1:
+                inside = False
         start, end = 0, 0
         if inside:
-            c = self.linear(cj)
-            start, end = self.cell_start[c], self.cell_start[c + 1]
+            cj[0] = 0
+            base = self.linear(cj)
+            start, end = self.cell_start[base + lo], self.cell_start[base + hi + 1]
         return start, end
 
     @ti.func
@@ -237,8 +282,8 @@ class NeighbourList:
             room = self.row_start[i + 1] - start
             nk = 0
             acc = ti.Vector.zero(float, self.dim)
-            for k in range(self.n_around):
-                c0, c1 = self.cell_range(ci, k)
+            for k in range(self.n_segments):
+                c0, c1 = self.segment(ci, k)
                 for s in range(c0, c1):
                     j = self.sorted[s]
                     r_ij = self.disp(x[i], x[j])
@@ -267,8 +312,8 @@ class NeighbourList:
         for i in range(n):
             ci = self.cell_of(x[i])
             c = 0
-            for k in range(self.n_around):
-                start, end = self.cell_range(ci, k)
+            for k in range(self.n_segments):
+                start, end = self.segment(ci, k)
                 for s in range(start, end):
                     j = self.sorted[s]
                     if j != i and self.disp(x[i], x[j]).norm_sqr() < r2:

@@ -33,7 +33,7 @@ class SimParams:
     domain_lo: tuple[float, ...] = (0.0, 0.0)  # cell-grid box [m]; periodic axes wrap on it
     domain_hi: tuple[float, ...] = (1.0e-3, 1.0e-3)
     periodic: tuple[bool, ...] = (False, False)
-    cg_tol: float = 1.0e-6                    # relative residual of the pressure solve
+    cg_tol: float = 1.0e-4                    # relative residual ‖b − Ap‖/‖b‖ of the pressure solve (see README)
     cg_max_iter: int = 500
     cg_serial_entries: int = 500_000          # PPE solved in one serial kernel up to this many neighbour entries (CPU)
     cg_preconditioner: str = "auto"           # above cg_serial_entries: "multigrid" (multigrid.py), "jacobi", or "auto"

@@ -26,6 +26,9 @@ from .viscosity import VISCOSITY_MODELS
 # non-wetting plate bridge whose pressure oscillated with doubling amplitude took dt from 3.7e-7 s to
 # 5e-14 s in 60 steps, then ran 2000 steps of garbage before a NaN stopped it).
 DT_COLLAPSE = 1e-3
+# The cell grid's size guard: a cell costs 12 bytes and three passes of the counting sort, nothing in the walk
+# (runs of cells); the wet collision's box around two grain shells would need 1.5e4 cells of r_c/2 per particle.
+MAX_CELLS_PER_PARTICLE = 8
 
 
 class SimulationBlewUp(RuntimeError):
@@ -56,12 +59,13 @@ class Simulation:
         self.particles.set(x, kind, v=v, body=body, p=p)
         radius = max(params.rc, 2.0 * params.h)
         k_cap = params.neighbour_capacity or NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx)
-        # cells of r_c/2 in 3D unless the domain is sparse (measured: neighbours.py), r_c in 2D
-        dense = NeighbourList.grid_cells(params.domain_lo, params.domain_hi, radius, 2) <= 2 * capacity
+        # cells of r_c/3 in 3D and r_c/2 in 2D (fewer candidates; measured: neighbours.py), or coarser where the
+        # grid would hold more than MAX_CELLS_PER_PARTICLE cells per particle (a sparse domain)
+        reach = next((r for r in ((3, 2) if d == 3 else (2,)) if NeighbourList.grid_cells(
+            params.domain_lo, params.domain_hi, radius, r) <= MAX_CELLS_PER_PARTICLE * capacity), 1)
         self.neighbours = NeighbourList(
             d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
-            kernel_radius=2.0 * params.h, neighbour_capacity=k_cap, reach=2 if d == 3 and dense else 1,
-            deterministic=runtime.on_cpu())
+            kernel_radius=2.0 * params.h, neighbour_capacity=k_cap, reach=reach, deterministic=runtime.on_cpu())
         self.gravity = ti.Vector.field(d, float, ())
         self.gravity[None] = params.gravity
         profile = capillary.get_profile(params.profile)

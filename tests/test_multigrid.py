@@ -132,7 +132,7 @@ def test_multigrid_solve_matches_jacobi_in_fewer_iterations(ti_cpu, monkeypatch)
     from taichi_isph.simulation import Simulation
 
     dx, R = 1e-5, 50e-5
-    params = drop_params(2, R, dx, cg_preconditioner="multigrid", cg_serial_entries=0)
+    params = drop_params(2, R, dx, cg_preconditioner="multigrid", cg_serial_entries=0, cg_tol=1e-6)
     x = geometry.ball(np.asarray(params.domain_hi) / 2.0, R, dx)
     sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
     for _ in range(3):

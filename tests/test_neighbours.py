@@ -16,12 +16,12 @@ def _search(points, lo, hi, periodic, radius, kernel_radius, deterministic=True,
     return nl, nl.to_numpy(n)
 
 
-@pytest.mark.parametrize("reach", [1, 2])
+@pytest.mark.parametrize("reach", [1, 2, 3])
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("periodic_axes", [(), (0,), "all"])
 def test_matches_brute_force_kdtree(ti_cpu, dim, periodic_axes, reach):
     rng = np.random.default_rng(dim * 7 + len(periodic_axes))
-    L = np.array([1.0, 0.8, 0.9][:dim])
+    L = np.array([1.0, 0.83, 0.95][:dim])  # 0.95: not a multiple of reach cells (grid_shape rounds down)
     periodic = [periodic_axes == "all" or a in periodic_axes for a in range(dim)]
     n = 1500 if dim == 2 else 2500
     pts = rng.uniform(0, 1, size=(n, dim)) * L

@@ -45,3 +45,33 @@ def test_serial_solve_equals_the_parallel_one(ti_cpu):
     assert it_s > 3 and abs(it_s - it_p) <= 1
     assert res_s <= pr.tol and res_p <= pr.tol
     assert np.abs(p_s - p_p).max() <= 1e-8 * np.abs(p_p).max()
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_default_solver_tolerance_bounds_the_pressure_error(ti_cpu, dim):
+    """cg_tol (default 1e-4, relative residual) against a solve to 1e-10 from the same warm start, after 30
+    steps: the pressure error stays ≤ 0.2 % of the capillary pressure σ/R, on liquid and wall rows. Measured
+    (2026-12-17): 2D sessile drop R0 = 20 dx, 0.12 % (liquid rows 0.09 %; 31 against 50 iterations); 3D free
+    drop R = 10 dx, 0.012 % (10 against 17); at cg_tol 1e-6: 0.001 % and 0.00004 %."""
+    from taichi_isph.particles import upload
+
+    if dim == 2:
+        sim, _ = scenarios.sessile_drop(60.0, radius_dx=20)
+        radius = 20 * sim.params.dx
+    else:
+        sim = scenarios.free_drop(dim=3, radius_dx=10)
+        radius = 10 * sim.params.dx
+    for _ in range(30):
+        sim.step()
+    n, pr = sim.n, sim.pressure
+    assert pr.tol == 1e-4
+    p0 = sim.particles.p.to_numpy()
+    out = []
+    for tol in (pr.tol, 1e-10):
+        upload(sim.particles.p, p0)
+        pr.tol = tol
+        pr.solve(sim.dt, n, sim.gravity)
+        out.append((pr.iterations, sim.particles.p.to_numpy()[:n]))
+    (it, p), (it_ref, p_ref) = out
+    assert 0 < it < it_ref
+    assert np.abs(p - p_ref).max() <= 2e-3 * sim.params.sigma / radius
