@@ -39,9 +39,9 @@ def test_sigma_2d_verified_on_other_radii(drops_2d):
     assert res["sigma_ratio"] == pytest.approx(1.0, abs=0.03)
 
 
-@pytest.mark.xfail(strict=True, reason="measured σ_eff/σ = 0.816 over R = 10, 21, 24, 28 dx (0.945 over 15, 22, "
-                   "28 dx): R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and 0.98 σ at 15 dx, the interface is r_c thick; "
-                   "tolerance 3 %")
+@pytest.mark.xfail(strict=True, reason="measured σ_eff/σ = 0.815 (0.816 at cg_tol 1e-6) over R = 10, 21, 24, 28 dx "
+                   "(0.945 over 15, 22, 28 dx): R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and 0.98 σ at 15 dx, the "
+                   "interface is r_c thick; tolerance 3 %")
 def test_sigma_2d_down_to_10_dx(drops_2d):
     """The issue asks for 3 % down to R = 10 dx: the slope over 10–28 dx includes the small-drop deficit."""
     res, kappa = drops_2d
