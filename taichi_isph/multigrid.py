@@ -26,7 +26,6 @@ Measured 2026-12-17 (2 threads, Jacobi then multigrid in one process, ms per ste
 False) needs fewer iterations (2D 1e5: 18) but two more products each: 624 ms against 439.
 """
 
-
 import numpy as np
 import taichi as ti
 

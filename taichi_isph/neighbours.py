@@ -55,7 +55,9 @@ class NeighbourList:
         if reach not in (1, 2, 3):
             raise ValueError(f"reach={reach} not allowed; allowed: 1, 2 or 3 cells per interaction radius")
         self.reach = int(reach)
-        self.n_segments = 2 * (2 * self.reach + 1) ** (dim - 1)  # runs of cells walked around a particle's own
+        # runs of cells walked around a particle's own: one per row along axis 0, two where axis 0 wraps
+        self.runs_per_row = 2 if self.periodic[0] else 1
+        self.n_segments = self.runs_per_row * (2 * self.reach + 1) ** (dim - 1)
         ncell = self.grid_shape(lo, hi, radius, reach, self.periodic)
         for a in range(dim):
             if self.periodic[a] and ncell[a] < 2 * reach + 1:
@@ -201,13 +203,13 @@ class NeighbourList:
     def segment(self, ci, k):
         """[start, end) in ``sorted`` of the k-th run of cells around cell ``ci``, k in range(self.n_segments).
         The cells around ``ci`` form (2 reach + 1)^(d−1) rows along axis 0, whose cells are consecutive in
-        ``sorted`` (stride 1): each row is one run, or two where it wraps on a periodic axis 0 (k even: the
-        first, k odd: the second, empty when the row does not wrap). The runs visit the cells in the same
+        ``sorted`` (stride 1): each row is one run, or on a periodic axis 0 two (k even: the first, k odd: the
+        second, empty when the row does not wrap). The runs visit the cells in the same
         order as a walk of the (2 reach + 1)^d cells one by one, so every sum is the same to the bit, with
         2 reach + 1 times fewer loop starts. A runtime loop, not unrolled: 125 copies of a pair loop (reach
         2 in 3D) take LLVM minutes to compile."""
         w = 2 * self.reach + 1
-        row, second = k // 2, k % 2
+        row, second = k // self.runs_per_row, k % self.runs_per_row
         cj = ci
         inside = True
         q = row
@@ -246,8 +248,6 @@ class NeighbourList:
                 inside = False
         else:
             lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
-            if second == 1:
-                inside = False
         start, end = 0, 0
         if inside:
             cj[0] = 0
