@@ -140,6 +140,7 @@ def ours(case: str, side: int, steps: int, warmup: int, threads: int) -> dict:
     st = sim.state()
     xl = st["x"][st["kind"] == LIQUID]
     sim.neighbours.build(sim.particles.x, sim.n)  # the cells at the current positions
+    kind = sim.particles.kind.to_numpy()[: sim.n]  # storage order, as the lists (the steps sort it by cell)
     nnk = sim.neighbours.nn_kernel.to_numpy()[: sim.n][kind == LIQUID]
     nn = sim.neighbours.count_within(sim.particles.x, sim.n)[kind == LIQUID]  # r < r_c (pairwise force)
     res = {"particles": n_liquid, "total_particles": sim.n, "steps": steps, "wall_s": wall, "setup_s": setup,

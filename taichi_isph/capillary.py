@@ -48,8 +48,9 @@ class CosineProfile:
 
     @staticmethod
     @ti.func
-    def shape_ti(q):
-        return ti.cos(1.5 * math.pi * q)
+    def shape_over_q_ti(q):
+        """f(q)/q: F_ij = s f(q)/q · r_ij/r_c."""
+        return ti.cos(1.5 * math.pi * q) / q
 
 
 @ti.data_oriented
@@ -67,8 +68,9 @@ class SmoothWellProfile:
 
     @staticmethod
     @ti.func
-    def shape_ti(q):
-        return -q * (1.0 - q) ** 3
+    def shape_over_q_ti(q):
+        """f(q)/q = −(1−q)³: F_ij = s f(q)/q · r_ij/r_c, no division per pair."""
+        return -((1.0 - q) ** 3)
 
 
 PROFILES = {p.name: p for p in (CosineProfile, SmoothWellProfile)}
@@ -151,6 +153,11 @@ class PairStrengths:
     calibrated: bool
     wetting_calibrated: bool = False
 
+    @property
+    def active(self) -> bool:
+        """False with s_ll = s_sl = 0 (no surface tension): the force is zero and needs no walk."""
+        return not (self.s_ll == 0.0 and self.s_sl == 0.0)
+
     @classmethod
     def from_sigma_theta(
         cls, profile, dim: int, sigma: float, theta_deg: float, rc: float, h: float, dx: float,
@@ -184,13 +191,18 @@ class PairwiseForce:
 
     def __init__(self, particles, neighbours, profile, rc: float, mass: float, strengths: PairStrengths):
         self.ps, self.nb, self.profile = particles, neighbours, profile
-        self.rc, self.inv_m = rc, 1.0 / mass
+        self.rc, self.inv_rc, self.inv_m = rc, 1.0 / rc, 1.0 / mass
         self.s_ll = ti.field(float, ())
         self.s_sl = ti.field(float, ())
         self.set_strengths(strengths)
 
     def set_strengths(self, strengths: PairStrengths) -> None:
         self.strengths = strengths
+        if self.active and self.nb.radius < self.rc * (1.0 - 1e-12):
+            raise ValueError(
+                f"pairwise strengths s_ll={strengths.s_ll:.3g}, s_sl={strengths.s_sl:.3g} on a neighbour walk of range "
+                f"{self.nb.radius:.3g} m built without surface tension; allowed: zero strengths, or a Simulation "
+                f"made with sigma > 0 (cells of r_c = {self.rc:.3g} m)")
         self.s_ll[None] = strengths.s_ll
         self.s_sl[None] = strengths.s_sl
         if not self.active:  # no walk will write a_pf: it stays 0 for the Simulation's step and the wall rows
@@ -210,13 +222,12 @@ class PairwiseForce:
         f = ti.Vector.zero(float, r_ij.n)
         if s != 0.0:
             r = r_ij.norm()
-            f = s * self.profile.shape_ti(r / self.rc) / r * r_ij
+            f = s * self.profile.shape_over_q_ti(r * self.inv_rc) * self.inv_rc * r_ij  # eq. 3: s f(q) r_ij/r
         return f
 
     @property
     def active(self) -> bool:
-        """False with s_ll = s_sl = 0 (no surface tension): the force is zero and needs no walk."""
-        return not (self.strengths.s_ll == 0.0 and self.strengths.s_sl == 0.0)
+        return self.strengths.active
 
     # -- the pair sum inside the neighbour walk (NeighbourList.build(x, n, pair=self)); the Simulation's
     # step adds a_pf to the acceleration in its predictor ------------------------------------------

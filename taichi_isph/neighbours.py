@@ -327,6 +327,10 @@ class NeighbourList:
         self._count_within(x, n, out)
         return out
 
+    def sort(self, x, n: int) -> None:
+        """The counting sort alone: ``sorted`` lists the particles cell by cell (Simulation.sort_by_cell)."""
+        self.used = self._sort(x, n, self.slack)
+
     def build(self, x, n: int, pair=None) -> None:
         """Cells by counting sort, then the kernel-neighbour rows in one pass, sized by the last counts
         (a second pass, sized by this step's counts, where a row outgrew its room: the first build, a

@@ -42,6 +42,7 @@ class SimParams:
     cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
     dt_safety: float = 1.0                    # multiplies every Δt limit (≤ 1 is stable by construction)
     dt_max: float = math.inf                  # optional hard cap on Δt [s]
+    reorder_every: int = 20                   # sort the particles' storage by cell every this many steps (0: never)
     neighbour_capacity: int = 0               # kernel-support (r < 2h) list entries per particle, mean (0: estimate)
     capacity: int = 0                         # particle capacity (0: the initial count)
     extra: dict = field(default_factory=dict, compare=False, repr=False)
@@ -86,6 +87,8 @@ class SimParams:
         _check("dt_max", self.dt_max, self.dt_max > 0, "dt_max > 0 s")
         _check("neighbour_capacity", self.neighbour_capacity, self.neighbour_capacity >= 0,
                "neighbour_capacity >= 0 (0: estimated)")
+        _check("reorder_every", self.reorder_every, isinstance(self.reorder_every, int) and self.reorder_every >= 0,
+               "an integer >= 0 (0: never)")
         _check("capacity", self.capacity, self.capacity >= 0, "capacity >= 0 (0: the initial count)")
 
     # -- derived --------------------------------------------------------------------------------

@@ -248,7 +248,7 @@ class RigidBodies:
         self.a_p = sim.pressure.a_body
         self.m_particle = params.mass
         self.serial = bool(sim.neighbours.deterministic)
-        s = ps.to_numpy()
+        s = ps.to_numpy(storage_order=True)  # members are storage slots (body particles keep theirs)
         members = np.flatnonzero(s["kind"] == BODY).astype(np.int32)
         ids = s["body"][members]
         if members.size and (ids.min() < 0 or ids.max() >= self.n_bodies):

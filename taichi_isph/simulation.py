@@ -17,7 +17,7 @@ import taichi as ti
 from . import capillary, runtime
 from .neighbours import NeighbourList
 from .params import SimParams
-from .particles import KIND_NAMES, LIQUID, Particles
+from .particles import BODY, KIND_NAMES, LIQUID, Particles
 from .pressure import PressureProjection
 from .timestep import TimeStep
 from .viscosity import VISCOSITY_MODELS
@@ -47,7 +47,8 @@ class Observer:
 @ti.data_oriented
 class Simulation:
     def __init__(self, params: SimParams, x: np.ndarray, kind: np.ndarray, v: np.ndarray | None = None,
-                 body: np.ndarray | None = None, p: np.ndarray | None = None, bodies=None):
+                 body: np.ndarray | None = None, p: np.ndarray | None = None, bodies=None,
+                 ids: np.ndarray | None = None):
         self.params = params
         d = params.dim
         x = np.asarray(x, dtype=np.float64)
@@ -56,8 +57,15 @@ class Simulation:
             raise ValueError("no liquid particle; allowed: at least one particle of kind LIQUID")
         capacity = params.capacity or len(x)
         self.particles = Particles(d, capacity)
-        self.particles.set(x, kind, v=v, body=body, p=p)
-        radius = max(params.rc, 2.0 * params.h)
+        self.particles.set(x, kind, v=v, body=body, p=p, ids=ids)
+        self._order = None  # scratch of sort_by_cell when rigid-body particles hold their slots
+        profile = capillary.get_profile(params.profile)
+        self.strengths = capillary.PairStrengths.from_sigma_theta(
+            profile, d, params.sigma, params.theta_deg, params.rc, params.h, params.dx, kappa=params.kappa,
+            wetting=params.wetting, adhesion_ratio=params.adhesion_ratio)
+        # the cells' range: the widest interaction present, r_c only with surface tension (σ = 0: 2h, the kernel's;
+        # the dam break of bench/peers.py walks 100 instead of 225 candidates per particle)
+        radius = max(params.rc if self.strengths.active else 0.0, 2.0 * params.h)
         k_cap = params.neighbour_capacity or NeighbourList.estimate_capacity(d, 2.0 * params.h / params.dx)
         # cells of r_c/3 in 3D and r_c/2 in 2D (fewer candidates; measured: neighbours.py), or coarser where the
         # grid would hold more than MAX_CELLS_PER_PARTICLE cells per particle (a sparse domain)
@@ -68,10 +76,6 @@ class Simulation:
             kernel_radius=2.0 * params.h, neighbour_capacity=k_cap, reach=reach, deterministic=runtime.on_cpu())
         self.gravity = ti.Vector.field(d, float, ())
         self.gravity[None] = params.gravity
-        profile = capillary.get_profile(params.profile)
-        self.strengths = capillary.PairStrengths.from_sigma_theta(
-            profile, d, params.sigma, params.theta_deg, params.rc, params.h, params.dx, kappa=params.kappa,
-            wetting=params.wetting, adhesion_ratio=params.adhesion_ratio)
         self.capillary = capillary.PairwiseForce(self.particles, self.neighbours, profile, params.rc,
                                                  params.mass, self.strengths)
         self.viscosity = VISCOSITY_MODELS[params.viscosity](self.particles, self.neighbours, params)
@@ -93,6 +97,8 @@ class Simulation:
     def step(self) -> None:
         """One projection step (physics.md §4)."""
         n = self.n
+        if self.params.reorder_every and self.steps % self.params.reorder_every == 0:
+            self.sort_by_cell()                            # memory locality (no change to the physics)
         dt = self.timestep.limit(n)
         pair = self.capillary if self.capillary.active else None
         self.neighbours.build(self.particles.x, n, pair)   # neighbours at x^n; pairwise force eq. 3 → a_pf
@@ -107,6 +113,41 @@ class Simulation:
         self.dt = dt
         self.t += dt
         self.steps += 1
+
+    def sort_by_cell(self) -> None:
+        """Store the particles in the order of their cells (the counting sort of the neighbour search), so
+        that the cell walk and every pair loop read neighbours that lie close in memory. Particles keep
+        their ``ids`` (``state()`` is in the order they were created in). Rigid-body particles keep their
+        slots (rigid.py holds their indices). Measured (2026-12-17, 3D drop of 9.2e4 particles, 2 threads,
+        all kernels per step): stored in random order 2.0–2.2 s, in lattice or cell order 0.94–1.15 s."""
+        n, nb = self.n, self.neighbours
+        nb.sort(self.particles.x, n)
+        order = nb.sorted
+        if self.bodies is not None and self.bodies.n_members:
+            if self._order is None:
+                self._order = ti.field(ti.i32, self.particles.capacity)
+            self._order_keeping_bodies(n, self._order)
+            order = self._order
+        self.particles.permute(order, n, extra=(nb.nn_kernel,))
+
+    @ti.kernel
+    def _order_keeping_bodies(self, n: ti.i32, order: ti.template()):
+        """order = the cell order of the non-body particles, written into their present slots in turn; body
+        particles stay. One serial task (grain runs are small CPU runs)."""
+        kind, cell_order = ti.static(self.particles.kind, self.neighbours.sorted)
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            slot = 0
+            for s in range(n):
+                j = cell_order[s]
+                if kind[j] != BODY:
+                    while kind[slot] == BODY:
+                        slot += 1
+                    order[slot] = j
+                    slot += 1
+            for i in range(n):
+                if kind[i] == BODY:
+                    order[i] = i
 
     @ti.kernel
     def _gravity(self, n: ti.i32):
@@ -151,8 +192,8 @@ class Simulation:
     def save_checkpoint(self, path) -> None:
         from .io import save_checkpoint
 
-        s = self.state()
-        arrays = {k: s[k] for k in ("x", "v", "p", "kind", "body")}
+        s = self.particles.to_numpy(storage_order=True)  # storage order: the resumed run sums in the same order
+        arrays = {k: s[k] for k in ("x", "v", "p", "kind", "body", "ids")}
         if self.bodies is not None:
             arrays.update(self.bodies.checkpoint_arrays())
         meta = {"t": self.t, "steps": self.steps, "dt": self.dt,
@@ -176,7 +217,7 @@ class Simulation:
         if bodies is not None and not has_grains:
             raise ValueError(f"checkpoint {path} holds no rigid grains; allowed: bodies=None")
         sim = cls(params, arrays["x"], arrays["kind"], v=arrays["v"], body=arrays["body"], p=arrays["p"],
-                  bodies=bodies)
+                  bodies=bodies, ids=arrays.get("ids"))
         if bodies is not None:
             bodies.restore(arrays)
         sim.t, sim.steps, sim.dt = meta["t"], meta["steps"], meta["dt"]
