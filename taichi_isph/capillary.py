@@ -262,9 +262,9 @@ class PairwiseForce:
         rc2 = self.rc * self.rc
         for i in range(n):
             f = ti.Vector.zero(float, x.n)
-            ci = nb.cell_of(x[i])
+            ci, fi = nb.locate(x[i])
             for c in range(nb.n_segments):  # r_c > 2h: the cells, not the kernel lists
-                start, end = nb.segment(ci, c)
+                start, end = nb.segment(ci, fi, c)
                 for s in range(start, end):
                     j = nb.sorted[s]
                     r_ij = nb.disp(x[i], x[j])

@@ -2,9 +2,10 @@
 
 The cell edge is ≥ radius/reach, with radius the largest interaction range (r_c of the pairwise
 force), so every neighbour lies in the (2 reach + 1)^d surrounding cells, walked as (2 reach + 1)^(d−1)
-runs of consecutive cells along axis 0 (``segment``), each run trimmed to the cells that can hold a
-neighbour. The candidates fall with reach: 3D 27 r_c³ (reach 1), 15.6 r_c³ (2), 11.5 r_c³ (3: 311 of 343
-cells); 2D 9, 6.25, 5.4 r_c². Measured (2 threads, kernel profiler or ms per step): in 3D reach 2 made the
+runs of consecutive cells along axis 0 (``segment``), each run trimmed to the cells that the ball around the
+particle reaches. The candidates fall with reach: 3D 27 r_c³ (reach 1), 10.5 r_c³ (2), 8.0 r_c³ (3); 2D 9,
+5.4, 4.6 r_c² (trimmed by the cell's worst case instead of the particle's position, as until 2026-12-17 late:
+3D 15.6 and 11.5, 2D 6.25 and 5.4). Measured (2 threads, kernel profiler or ms per step): in 3D reach 2 made the
 step at 1e5 particles 16 % faster than reach 1 (2026-12-14, cell by cell), and reach 3 in runs the walk 5–12 %
 and the step ≈ 6 % faster than reach 2 (2026-12-17, 9.3e3 and 4.4e4 particles); in 2D, cell by cell, reach 2
 was 12 % slower than 1 (25 loop starts instead of 9), but in runs (5 instead of 3) its walk is ≈ 15 % faster
@@ -140,6 +141,20 @@ class NeighbourList:
         return c
 
     @ti.func
+    def locate(self, x):
+        """(cell, position inside it): the cell of ``x`` and its offset from the cell's lower corner in cells,
+        clamped to [0, 1] (a position clamped into an edge cell counts as on the cell's face: the distances to
+        other cells it gives are never larger than the true ones, so the trimming of ``segment`` stays exact)."""
+        c = self.cell_of(x)
+        f = ti.Vector.zero(float, self.dim)
+        for a in ti.static(range(self.dim)):
+            s = (x[a] - self.lo[a]) / self.cell[a]
+            if ti.static(self.periodic[a]):
+                s -= ti.floor(s / self.ncell[a]) * self.ncell[a]
+            f[a] = ti.min(ti.max(s - c[a], 0.0), 1.0)
+        return c, f
+
+    @ti.func
     def linear(self, c):
         k = 0
         for a in ti.static(range(self.dim)):
@@ -200,38 +215,47 @@ class NeighbourList:
         return start[m]
 
     @ti.func
-    def segment(self, ci, k):
-        """[start, end) in ``sorted`` of the k-th run of cells around cell ``ci``, k in range(self.n_segments).
-        The cells around ``ci`` form (2 reach + 1)^(d−1) rows along axis 0, whose cells are consecutive in
-        ``sorted`` (stride 1): each row is one run, or on a periodic axis 0 two (k even: the first, k odd: the
-        second, empty when the row does not wrap). The runs visit the cells in the same
-        order as a walk of the (2 reach + 1)^d cells one by one, so every sum is the same to the bit, with
-        2 reach + 1 times fewer loop starts. A runtime loop, not unrolled: 125 copies of a pair loop (reach
-        2 in 3D) take LLVM minutes to compile."""
-        w = 2 * self.reach + 1
+    def segment(self, ci, fi, k):
+        """[start, end) in ``sorted`` of the k-th run of cells around a particle in cell ``ci`` at ``fi`` inside
+        it (``locate``), k in range(self.n_segments). The cells around ``ci`` form (2 reach + 1)^(d−1) rows along
+        axis 0, whose cells are consecutive in ``sorted`` (stride 1): each row is one run, or on a periodic axis 0
+        two (k even: the first, k odd: the second, empty when the row does not wrap). Each row is trimmed to the
+        cells that the ball of the walk's radius around the particle reaches: a row d_⊥ away from it (its
+        distance across the other axes) keeps the cells that meet [x − w, x + w], w = √(radius² − d_⊥²), along
+        axis 0, and a row with d_⊥ ≥ radius is skipped. Exact (every neighbour's cell is kept; a relative margin
+        of 1e-4 on the radius covers rounding, f32 included), and the kept cells are visited in the order of a walk
+        of the (2 reach + 1)^d cells one by one, so every sum is the same to the bit. Candidates (lattice, mean over
+        positions in the cell): 3D reach 3 8.0 r_c³ (the cells of a row of offsets d, trimmed by the cell's
+        worst case, held 11.5 r_c³), 2D reach 2 5.4 r_c² (6.25). A runtime loop, not unrolled: 125 copies of a
+        pair loop (reach 2 in 3D) take LLVM minutes to compile."""
+        w_cells = 2 * self.reach + 1
         row, second = k // self.runs_per_row, k % self.runs_per_row
         cj = ci
         inside = True
         q = row
-        u2 = 0  # Σ over the other axes of (|offset| − 1)₊²: the row's distance from the particle's cell, in cells
+        d2 = 0.0  # squared distance from the particle to the row across axes 1..d−1 [m²]
         for a in ti.static(range(1, self.dim)):
-            off = q % w - self.reach
-            q //= w
+            off = q % w_cells - self.reach
+            q //= w_cells
             cj[a] += off
-            u2 += ti.max(ti.abs(off) - 1, 0) ** 2
+            gap = 0.0  # in cells: the row's cells span [off, off + 1) about the particle's cell corner
+            if off > 0:
+                gap = off - fi[a]
+            elif off < 0:
+                gap = fi[a] - (off + 1)
+            d2 += (gap * self.cell[a]) ** 2
             if ti.static(self.periodic[a]):
                 cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
             elif cj[a] < 0 or cj[a] >= self.ncell[a]:
                 inside = False
-        # the row's cells [−ext, ext] along axis 0: a cell of offsets d is ≥ sqrt(Σ (|d_a| − 1)₊²) cells of edge
-        # ≥ radius/reach from any point of the particle's cell, so cells with Σ (|d_a| − 1)₊² ≥ reach² hold no
-        # neighbour (reach 3 in 3D: 311 of the 343 cells remain; none is dropped at reach 1 or 2)
-        ext = self.reach
-        while ext >= 0 and ti.max(ext - 1, 0) ** 2 + u2 >= self.reach**2:
-            ext -= 1
-        if ext < 0:
+        r_walk = self.radius * (1.0 + 1e-4)
+        lo, hi = ci[0], ci[0]
+        if d2 >= r_walk * r_walk:
             inside = False
-        lo, hi = ci[0] - ext, ci[0] + ext  # cells [lo, hi] along axis 0
+        else:
+            w = ti.sqrt(r_walk * r_walk - d2) / self.cell[0]
+            lo = ci[0] + ti.max(ti.cast(ti.floor(fi[0] - w), ti.i32), -self.reach)  # cells [lo, hi] along axis 0
+            hi = ci[0] + ti.min(ti.cast(ti.floor(fi[0] + w), ti.i32), self.reach)
         n0 = self.ncell[0]
         if ti.static(self.periodic[0]):
             if lo < 0:  # wraps below: [lo + n0, n0 − 1], then [0, hi]
@@ -249,7 +273,7 @@ class NeighbourList:
         else:
             lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
         start, end = 0, 0
-        if inside:
+        if inside and lo <= hi:
             cj[0] = 0
             base = self.linear(cj)
             start, end = self.cell_start[base + lo], self.cell_start[base + hi + 1]
@@ -277,13 +301,13 @@ class NeighbourList:
         rk2 = self.kernel_radius * self.kernel_radius
         outgrown = 0
         for i in range(n):
-            ci = self.cell_of(x[i])
+            ci, fi = self.locate(x[i])
             start = self.row_start[i]
             room = self.row_start[i + 1] - start
             nk = 0
             acc = ti.Vector.zero(float, self.dim)
             for k in range(self.n_segments):
-                c0, c1 = self.segment(ci, k)
+                c0, c1 = self.segment(ci, fi, k)
                 for s in range(c0, c1):
                     j = self.sorted[s]
                     r_ij = self.disp(x[i], x[j])
@@ -310,10 +334,10 @@ class NeighbourList:
     def _count_within(self, x: ti.template(), n: ti.i32, out: ti.types.ndarray()):
         r2 = self.radius * self.radius
         for i in range(n):
-            ci = self.cell_of(x[i])
+            ci, fi = self.locate(x[i])
             c = 0
             for k in range(self.n_segments):
-                start, end = self.segment(ci, k)
+                start, end = self.segment(ci, fi, k)
                 for s in range(start, end):
                     j = self.sorted[s]
                     if j != i and self.disp(x[i], x[j]).norm_sqr() < r2:
