@@ -30,6 +30,8 @@ import numpy as np
 import taichi as ti
 from scipy.integrate import quad
 
+from .particles import LIQUID
+
 _SPHERE_AREA = {2: 2.0 * math.pi, 3: 4.0 * math.pi}
 
 
@@ -209,21 +211,16 @@ class PairwiseForce:
             self.ps.a_pf.fill(0.0)
 
     @ti.func
-    def _pair(self, i, j, r_ij, s_ll, s_sl):
-        """F_ij of eq. 3 for a pair closer than r_c: s_ll between liquid particles, s_sl between liquid and
-        solid, 0 solid–solid."""
+    def _pair(self, i, j, r_ij, r2, s_ll, s_sl):
+        """F_ij of eq. 3 (r2 = |r_ij|² > 0): s_ll between liquid particles, s_sl between liquid and solid, 0
+        solid–solid and beyond r_c. Without branches (selects): the walk calls it for every candidate, and
+        in a disordered packing a branch on the distance is mispredicted (neighbours.py, ``_lists``)."""
         kind = ti.static(self.ps.kind)
         ki, kj = kind[i], kind[j]
-        s = 0.0
-        if ki == 0 and kj == 0:
-            s = s_ll
-        elif ki == 0 or kj == 0:
-            s = s_sl
-        f = ti.Vector.zero(float, r_ij.n)
-        if s != 0.0:
-            r = r_ij.norm()
-            f = s * self.profile.shape_over_q_ti(r * self.inv_rc) * self.inv_rc * r_ij  # eq. 3: s f(q) r_ij/r
-        return f
+        s = ti.select(ki == LIQUID and kj == LIQUID, s_ll, s_sl)
+        s = ti.select((ki == LIQUID or kj == LIQUID) and r2 < self.rc * self.rc, s, 0.0)
+        q = ti.min(ti.sqrt(r2) * self.inv_rc, 1.0)
+        return s * self.profile.shape_over_q_ti(q) * self.inv_rc * r_ij  # eq. 3: s f(q) r_ij/r
 
     @property
     def active(self) -> bool:
@@ -236,9 +233,9 @@ class PairwiseForce:
         return self.rc
 
     @ti.func
-    def pair(self, i, j, r_ij):
-        """F_ij for a pair closer than r_c (the walk tests the range)."""
-        return self._pair(i, j, r_ij, self.s_ll[None], self.s_sl[None])
+    def pair(self, i, j, r_ij, r2):
+        """F_ij, 0 beyond r_c (r2 = |r_ij|²)."""
+        return self._pair(i, j, r_ij, r2, self.s_ll[None], self.s_sl[None])
 
     @ti.func
     def store(self, i, f):
@@ -256,10 +253,9 @@ class PairwiseForce:
 
     @ti.kernel
     def _add(self, n: ti.i32):
-        x, kind = ti.static(self.ps.x, self.ps.kind)
+        x = ti.static(self.ps.x)
         nb = self.nb
         s_ll, s_sl = self.s_ll[None], self.s_sl[None]
-        rc2 = self.rc * self.rc
         for i in range(n):
             f = ti.Vector.zero(float, x.n)
             ci, fi = nb.locate(x[i])
@@ -268,7 +264,7 @@ class PairwiseForce:
                 for s in range(start, end):
                     j = nb.sorted[s]
                     r_ij = nb.disp(x[i], x[j])
-                    if j != i and r_ij.norm_sqr() < rc2:
-                        f += self._pair(i, j, r_ij, s_ll, s_sl)
+                    if j != i:
+                        f += self._pair(i, j, r_ij, r_ij.norm_sqr(), s_ll, s_sl)
             self.ps.a_pf[i] = f * self.inv_m
             self.ps.a[i] += f * self.inv_m

@@ -109,8 +109,10 @@ def test_pairwise_and_viscous_forces_conserve_momentum(ti_cpu, profile, viscosit
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_force_summed_in_the_neighbour_walk_equals_its_own_walk(ti_cpu, dim):
-    """Simulation.step sums the pairwise force inside the neighbour build (one cell walk for both); it is
-    bit-identical to PairwiseForce.add's own walk (same cells, same order), liquid and body particles."""
+    """Simulation.step sums the pairwise force inside the neighbour build (one cell walk for both); it equals
+    PairwiseForce.add's own walk (same cells, same order), liquid and body particles, to round-off: bit-identical
+    until the sum went branch-free (2026-12-17), since when LLVM's fast-math contracts the two kernels' sums
+    differently in 3D (measured: 1.5e-12 relative at most)."""
     from taichi_isph.simulation import Simulation
 
     rng = np.random.default_rng(5 + dim)
@@ -129,4 +131,4 @@ def test_force_summed_in_the_neighbour_walk_equals_its_own_walk(ti_cpu, dim):
     np.testing.assert_array_equal(sim.particles.a.to_numpy()[:n], own)  # add: a += the same term
     sim.particles.a_pf.fill(0)
     sim.neighbours.build(sim.particles.x, n, sim.capillary)
-    np.testing.assert_array_equal(sim.particles.a_pf.to_numpy()[:n], own)
+    np.testing.assert_allclose(sim.particles.a_pf.to_numpy()[:n], own, rtol=0, atol=1e-10 * np.abs(own).max())
