@@ -131,27 +131,37 @@ class NeighbourList:
         return d
 
     @ti.func
-    def cell_of(self, x):
+    def _in_cells(self, x):
+        """x in units of cells from the grid's lower corner, periodic axes wrapped into the grid."""
+        s = ti.Vector.zero(float, self.dim)
+        for a in ti.static(range(self.dim)):
+            s[a] = (x[a] - self.lo[a]) / self.cell[a]
+            if ti.static(self.periodic[a]):
+                s[a] -= ti.floor(s[a] / self.ncell[a]) * self.ncell[a]
+        return s
+
+    @ti.func
+    def _cell_at(self, s):
+        """The cell holding the position ``s`` (in cells); positions outside the grid clamp into its edge cells."""
         c = ti.Vector.zero(ti.i32, self.dim)
         for a in ti.static(range(self.dim)):
-            s = (x[a] - self.lo[a]) / self.cell[a]
-            if ti.static(self.periodic[a]):
-                s -= ti.floor(s / self.ncell[a]) * self.ncell[a]
-            c[a] = ti.min(ti.max(ti.cast(ti.floor(s), ti.i32), 0), self.ncell[a] - 1)
+            c[a] = ti.min(ti.max(ti.cast(ti.floor(s[a]), ti.i32), 0), self.ncell[a] - 1)
         return c
+
+    @ti.func
+    def cell_of(self, x):
+        return self._cell_at(self._in_cells(x))
 
     @ti.func
     def locate(self, x):
         """(cell, position inside it): the cell of ``x`` and its offset from the cell's lower corner in cells,
         clamped to [0, 1] (a position clamped into an edge cell counts as on the cell's face: the distances to
         other cells it gives are never larger than the true ones, so the trimming of ``segment`` stays exact)."""
-        c = self.cell_of(x)
+        s = self._in_cells(x)
+        c = self._cell_at(s)
         f = ti.Vector.zero(float, self.dim)
         for a in ti.static(range(self.dim)):
-            s = (x[a] - self.lo[a]) / self.cell[a]
-            if ti.static(self.periodic[a]):
-                s -= ti.floor(s / self.ncell[a]) * self.ncell[a]
-            f[a] = ti.min(ti.max(s - c[a], 0.0), 1.0)
+            f[a] = ti.min(ti.max(s[a] - c[a], 0.0), 1.0)
         return c, f
 
     @ti.func
@@ -273,7 +283,7 @@ class NeighbourList:
         else:
             lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
         start, end = 0, 0
-        if inside and lo <= hi:
+        if inside:  # lo <= hi: the particle's own column along axis 0 is always kept
             cj[0] = 0
             base = self.linear(cj)
             start, end = self.cell_start[base + lo], self.cell_start[base + hi + 1]
@@ -361,7 +371,7 @@ class NeighbourList:
         """Cells by counting sort, then the kernel-neighbour rows in one pass, sized by the last counts
         (a second pass, sized by this step's counts, where a row outgrew its room: the first build, a
         restart, a local compression). ``pair``: a pair sum computed in the same walk (see ``_lists``)."""
-        self.used = self._sort(x, n, self.slack)
+        self.sort(x, n)
         if self.used <= self.entries:
             if not self._lists(x, n, True, pair is not None, pair):
                 return
