@@ -32,6 +32,8 @@ from scipy.integrate import quad
 
 from .particles import LIQUID
 
+Q_MIN = 1e-9  # r/r_c below which the pair force's f(q)/q is held at its value (F → 0 as r_ij → 0)
+
 _SPHERE_AREA = {2: 2.0 * math.pi, 3: 4.0 * math.pi}
 
 
@@ -196,6 +198,7 @@ class PairwiseForce:
         self.rc, self.inv_rc, self.inv_m = rc, 1.0 / rc, 1.0 / mass
         self.s_ll = ti.field(float, ())
         self.s_sl = ti.field(float, ())
+        self.kind_sorted = ti.field(ti.i32, particles.capacity)  # kinds in the walk's cell order (gather)
         self.set_strengths(strengths)
 
     def set_strengths(self, strengths: PairStrengths) -> None:
@@ -211,16 +214,16 @@ class PairwiseForce:
             self.ps.a_pf.fill(0.0)
 
     @ti.func
-    def _pair(self, i, j, r_ij, r2, s_ll, s_sl):
-        """F_ij of eq. 3 (r2 = |r_ij|² > 0): s_ll between liquid particles, s_sl between liquid and solid, 0
-        solid–solid and beyond r_c. Without branches (selects): the walk calls it for every candidate, and
-        in a disordered packing a branch on the distance is mispredicted (neighbours.py, ``_lists``)."""
-        kind = ti.static(self.ps.kind)
-        ki, kj = kind[i], kind[j]
+    def _pair(self, ki, kj, r_ij, r2, s_ll, s_sl):
+        """F_ij of eq. 3 between particles of kinds ki, kj at r_ij (r2 = |r_ij|²): s_ll between liquid particles,
+        s_sl between liquid and solid, 0 solid–solid and beyond r_c; exactly 0 at r_ij = 0 (i itself: q is held
+        ≥ Q_MIN, so f(q)/q stays finite), which spares the walk a self test (15 % of its pair loop, measured).
+        Without branches (selects): the walk calls it for every candidate, and in a disordered packing a branch
+        on the distance is mispredicted (neighbours.py, ``_lists``)."""
         s = ti.select(ki == LIQUID and kj == LIQUID, s_ll, s_sl)
-        s = ti.select((ki == LIQUID or kj == LIQUID) and r2 < self.rc * self.rc, s, 0.0)
-        q = ti.min(ti.sqrt(r2) * self.inv_rc, 1.0)
-        return s * self.profile.shape_over_q_ti(q) * self.inv_rc * r_ij  # eq. 3: s f(q) r_ij/r
+        keep = (ki == LIQUID or kj == LIQUID) and r2 < self.rc * self.rc
+        q = ti.min(ti.max(ti.sqrt(r2) * self.inv_rc, Q_MIN), 1.0)
+        return ti.select(keep, s * self.profile.shape_over_q_ti(q) * self.inv_rc, 0.0) * r_ij  # eq. 3: s f(q) r_ij/r
 
     @property
     def active(self) -> bool:
@@ -233,9 +236,16 @@ class PairwiseForce:
         return self.rc
 
     @ti.func
-    def pair(self, i, j, r_ij, r2):
-        """F_ij, 0 beyond r_c (r2 = |r_ij|²)."""
-        return self._pair(i, j, r_ij, r2, self.s_ll[None], self.s_sl[None])
+    def gather(self, order, n):
+        """The kinds in the walk's cell order (``kind_sorted[s] = kind[order[s]]``): the pair loop's loads stay
+        contiguous."""
+        for s in range(n):
+            self.kind_sorted[s] = self.ps.kind[order[s]]
+
+    @ti.func
+    def pair(self, i, s, r_ij, r2):
+        """F_ij on particle i from the particle in cell-order slot s (``gather``); 0 beyond r_c and at r_ij = 0."""
+        return self._pair(self.ps.kind[i], self.kind_sorted[s], r_ij, r2, self.s_ll[None], self.s_sl[None])
 
     @ti.func
     def store(self, i, f):
@@ -253,18 +263,18 @@ class PairwiseForce:
 
     @ti.kernel
     def _add(self, n: ti.i32):
-        x = ti.static(self.ps.x)
+        x, kind = ti.static(self.ps.x, self.ps.kind)
         nb = self.nb
         s_ll, s_sl = self.s_ll[None], self.s_sl[None]
         for i in range(n):
             f = ti.Vector.zero(float, x.n)
             ci, fi = nb.locate(x[i])
             for c in range(nb.n_segments):  # r_c > 2h: the cells, not the kernel lists
-                start, end = nb.segment(ci, fi, c)
+                start, end = nb.segment(ci, fi, c, nb.radius)
                 for s in range(start, end):
                     j = nb.sorted[s]
                     r_ij = nb.disp(x[i], x[j])
                     if j != i:
-                        f += self._pair(i, j, r_ij, r_ij.norm_sqr(), s_ll, s_sl)
+                        f += self._pair(kind[i], kind[j], r_ij, r_ij.norm_sqr(), s_ll, s_sl)
             self.ps.a_pf[i] = f * self.inv_m
             self.ps.a[i] += f * self.inv_m

@@ -25,7 +25,7 @@ each; the CSR store holds 10 % on the mean plus the slack).
 The pairwise force, whose range r_c is wider (3.4× as many partners in 3D) but which is summed once per
 step, is not listed (storing its partners cost 5.9 KB per particle in 3D, 60 % of the engine's memory): it
 is summed in the same walk of the cells that builds the lists (``build(x, n, pair)``), one walk instead of
-two.
+two, from a copy of the positions in cell order (``x_sorted``) that its loop reads contiguously.
 On the CPU the scatter is serialised so that the lists, and therefore every sum, are deterministic
 (bit-identical restarts). The prefix sums (cell starts, row starts) are two-level (blocks of SCAN_BLOCK), so
 that on a GPU no loop over all cells or particles runs on a single thread.
@@ -95,6 +95,9 @@ class NeighbourList:
         self.cell_fill = ti.field(ti.i32, total)
         self.particle_cell = ti.field(ti.i32, capacity)
         self.sorted = ti.field(ti.i32, capacity)
+        # positions in cell order, one contiguous array per axis (SoA: the pair loop's loads stream and vectorise;
+        # measured on runs of 48 candidates, 2 threads: 0.90 ns per candidate, 1.06 with the array of structures)
+        self.x_sorted = ti.Vector.field(dim, float, capacity, layout=ti.Layout.SOA)
         self.row_start = ti.field(ti.i32, capacity + 1)
         self.nn_kernel = ti.field(ti.i32, capacity)  # row i: nbr[row_start[i] : row_start[i] + nn_kernel[i]]
         self.nbr = ti.field(ti.i32, self.entries)
@@ -125,6 +128,16 @@ class NeighbourList:
     def disp(self, xi, xj):
         """Minimum-image displacement x_i − x_j."""
         d = xi - xj
+        for a in ti.static(range(self.dim)):
+            if ti.static(self.periodic[a]):
+                d[a] -= self.length[a] * ti.round(d[a] / self.length[a])
+        return d
+
+    @ti.func
+    def disp_to_slot(self, xi, s):
+        """Minimum-image displacement x_i − x_j for the particle j = sorted[s], read from the cell-ordered copy
+        ``x_sorted`` (contiguous along a run of cells: the walk's loads stream and its pair sums vectorise)."""
+        d = xi - self.x_sorted[s]
         for a in ti.static(range(self.dim)):
             if ti.static(self.periodic[a]):
                 d[a] -= self.length[a] * ti.round(d[a] / self.length[a])
@@ -198,6 +211,8 @@ class NeighbourList:
                 c = self.particle_cell[i]
                 slot = ti.atomic_add(self.cell_fill[c], 1)
                 self.sorted[slot] = i
+        for s in range(n):
+            self.x_sorted[s] = x[self.sorted[s]]
         return self._scan_into(self.nn_kernel, slack, self.row_start, n)
 
     @ti.func
@@ -225,12 +240,13 @@ class NeighbourList:
         return start[m]
 
     @ti.func
-    def segment(self, ci, fi, k):
+    def segment(self, ci, fi, k, radius):
         """[start, end) in ``sorted`` of the k-th run of cells around a particle in cell ``ci`` at ``fi`` inside
-        it (``locate``), k in range(self.n_segments). The cells around ``ci`` form (2 reach + 1)^(d−1) rows along
+        it (``locate``) that can hold a neighbour within ``radius`` (≤ self.radius),
+        k in range(self.n_segments). The cells around ``ci`` form (2 reach + 1)^(d−1) rows along
         axis 0, whose cells are consecutive in ``sorted`` (stride 1): each row is one run, or on a periodic axis 0
         two (k even: the first, k odd: the second, empty when the row does not wrap). Each row is trimmed to the
-        cells that the ball of the walk's radius around the particle reaches: a row d_⊥ away from it (its
+        cells that the ball of ``radius`` around the particle reaches: a row d_⊥ away from it (its
         distance across the other axes) keeps the cells that meet [x − w, x + w], w = √(radius² − d_⊥²), along
         axis 0, and a row with d_⊥ ≥ radius is skipped. Exact (every neighbour's cell is kept; a relative margin
         of 1e-4 on the radius covers rounding, f32 included), and the kept cells are visited in the order of a walk
@@ -238,8 +254,16 @@ class NeighbourList:
         positions in the cell): 3D reach 3 8.0 r_c³ (the cells of a row of offsets d, trimmed by the cell's
         worst case, held 11.5 r_c³), 2D reach 2 5.4 r_c² (6.25). A runtime loop, not unrolled: 125 copies of a
         pair loop (reach 2 in 3D) take LLVM minutes to compile."""
+        base, d2, inside = self.row_of(ci, fi, k)
+        return self.trim(ci, fi, k, base, d2, inside, radius)
+
+    @ti.func
+    def row_of(self, ci, fi, k):
+        """The k-th run's row of cells (``segment``): the linear index of its cell at axis-0 index 0, its squared
+        distance d_⊥² [m²] from the particle across axes 1..d−1, and whether it lies on the grid. A walk that trims
+        one row to two radii (``_lists``) computes it once."""
         w_cells = 2 * self.reach + 1
-        row, second = k // self.runs_per_row, k % self.runs_per_row
+        row = k // self.runs_per_row
         cj = ci
         inside = True
         q = row
@@ -258,7 +282,14 @@ class NeighbourList:
                 cj[a] = (cj[a] + self.ncell[a]) % self.ncell[a]
             elif cj[a] < 0 or cj[a] >= self.ncell[a]:
                 inside = False
-        r_walk = self.radius * (1.0 + 1e-4)
+        cj[0] = 0
+        return self.linear(cj), d2, inside
+
+    @ti.func
+    def trim(self, ci, fi, k, base, d2, inside, radius):
+        """[start, end) of the k-th run (row ``row_of``: base, d2, inside) trimmed to ``radius`` (``segment``)."""
+        second = k % self.runs_per_row
+        r_walk = radius * (1.0 + 1e-4)
         lo, hi = ci[0], ci[0]
         if d2 >= r_walk * r_walk:
             inside = False
@@ -284,8 +315,6 @@ class NeighbourList:
             lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
         start, end = 0, 0
         if inside:  # lo <= hi: the particle's own column along axis 0 is always kept
-            cj[0] = 0
-            base = self.linear(cj)
             start, end = self.cell_start[base + lo], self.cell_start[base + hi + 1]
         return start, end
 
@@ -305,34 +334,44 @@ class NeighbourList:
                pair: ti.template()) -> ti.i32:
         """One pass over the neighbouring cells: the neighbours inside the kernel radius, written into each
         row's room (``fill``) or only counted; ``nn_kernel`` gets the count; returns the number of rows whose
-        count exceeded their room (0 when only counting). ``summed``: also a pair sum over the same walk by
-        ``pair``, the wider range ``pair.range`` included (the pairwise force, capillary.PairwiseForce: one walk
-        of the cells instead of two). The distance tests do not branch: on a disordered packing (a 3D drop of
-        9.3e3 particles jittered by ±0.15 dx, 2 threads) the walk took 50.6 / 53.1 ms per step with branches and
-        41.4 / 44.0 ms with the pair force masked instead, the same on a lattice (36 ms)."""
+        count exceeded their room (0 when only counting). ``summed``: also a pair sum by ``pair`` over the
+        wider range ``pair.range`` (the pairwise force, capillary.PairwiseForce: one walk of the cells instead
+        of two). Each run of cells is walked twice: trimmed to ``radius`` for the pair sum, a loop whose loads
+        are contiguous (``x_sorted``, the pair's own data in cell order) and whose masked sum LLVM vectorises,
+        then trimmed to ``kernel_radius`` for the lists, whose writes at a running count do not vectorise. The
+        lists are those of one loop over the runs: the same entries in the same order. Measured (2026-12-18, this
+        kernel alone, 2 threads, a drop jittered by ±0.15 dx and sorted by cell): one loop for both, reading x[j]
+        through ``sorted``, 3D 9.3e3 particles 38.1–38.4 ms, 2D 6.4e3 3.7–4.6 ms; the two loops 25.7–25.9 and
+        2.4–3.3 ms; the row computed once for both trims (``row_of``) 24.3 and 2.3–3.3 ms. Neither loop branches on
+        the distance: in a disordered packing whether a candidate is in range is a coin toss that the CPU
+        mispredicts (2026-12-17, one loop for both: 50.6 / 53.1 ms with branches, 41.4 / 44.0 ms without)."""
         rk2 = self.kernel_radius * self.kernel_radius
         outgrown = 0
+        if ti.static(summed):
+            pair.gather(self.sorted, n)
         for i in range(n):
-            ci, fi = self.locate(x[i])
+            xi = x[i]
+            ci, fi = self.locate(xi)
             start = self.row_start[i]
             room = self.row_start[i + 1] - start
             nk = 0
             acc = ti.Vector.zero(float, self.dim)
             for k in range(self.n_segments):
-                c0, c1 = self.segment(ci, fi, k)
+                base, d2, inside = self.row_of(ci, fi, k)
+                if ti.static(summed):
+                    c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.radius)
+                    for s in range(c0, c1):
+                        r_ij = self.disp_to_slot(xi, s)
+                        acc += pair.pair(i, s, r_ij, r_ij.norm_sqr())  # 0 beyond its range and for i itself
+                c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.kernel_radius)
                 for s in range(c0, c1):
                     j = self.sorted[s]
-                    r_ij = self.disp(x[i], x[j])
-                    r2 = r_ij.norm_sqr()
+                    r2 = self.disp_to_slot(xi, s).norm_sqr()
                     if j != i:
-                        # branch-free in the distance: whether a candidate is inside the range is a coin toss
-                        # that the CPU mispredicts in a disordered packing (measured: below)
                         if ti.static(fill):
                             if nk < room:
                                 self.nbr[start + nk] = j  # kept only if inside: nk moves on only then
                         nk += ti.select(r2 < rk2, 1, 0)
-                        if ti.static(summed):
-                            acc += pair.pair(i, j, r_ij, r2)  # 0 beyond its range
             self.nn_kernel[i] = nk
             ti.atomic_max(self.max_count[None], nk)
             if ti.static(fill):
@@ -349,7 +388,7 @@ class NeighbourList:
             ci, fi = self.locate(x[i])
             c = 0
             for k in range(self.n_segments):
-                start, end = self.segment(ci, fi, k)
+                start, end = self.segment(ci, fi, k, self.radius)
                 for s in range(start, end):
                     j = self.sorted[s]
                     if j != i and self.disp(x[i], x[j]).norm_sqr() < r2:

@@ -31,16 +31,17 @@ SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
 # "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic;
-# smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of 2026-12-17 23:16 UTC
+# smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of 2026-12-18 00:50 UTC
 # (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`), whose passes and misses are those of
 # `make test` at 19:14–19:36 (cg_tol 1e-4, cells of r_c/2) except the outer meniscus at w = 1.00 mm. The rise moves
 # by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured on 2026-12-14; the
 # serial PPE solve of 8837b57: +20.5 / +22.7 / +25.4 % → +20.5 / +22.3 / +24.8 %). That outer meniscus read 24.7°
 # at 8837b57, 24.6° with cg_tol 1e-4, 26.0° with cells of r_c/2 (its mark removed then) and 24.06° with the
-# division-free pairwise force and the storage sorted by cell, 22.7° with the branch-free walk: within 1–2° of its
-# tolerance, it flips with the summation order. Remove an entry when it passes: the marks are strict.
-_CA = "ci run 2026-12-17 at 8 t_cap (CPU f64, jobs=2, wetting map)"
-_RISE = "ci run 2026-12-17 (CPU f64, jobs=2, wetting map)"
+# division-free pairwise force and the storage sorted by cell, 22.7° with the branch-free walk, 24.8° with the
+# vectorised pair loop: within 1–2° of its tolerance, it flips with the summation order. Remove an entry when it
+# passes: the marks are strict.
+_CA = "ci run 2026-12-18 at 8 t_cap (CPU f64, jobs=2, wetting map)"
+_RISE = "ci run 2026-12-18 (CPU f64, jobs=2, wetting map)"
 _GAP = ("; the ci gap of 10 dx is 1.7 r_c; at w = 1.00 mm +15.9 / +7.8 / −9.3 % (not settled) at gap 14 / 20 / "
         "28 dx (README, capillary rise)")
 XFAIL: dict[str, str] = {
@@ -51,11 +52,11 @@ XFAIL: dict[str, str] = {
     "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 62.3° vs 30.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 86.7° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 82.3° vs 60.0°, tolerance ±5°",
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.681 mm vs 3.046 mm (+20.9 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.493 mm vs 2.031 mm (+22.8 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.892 mm vs 1.523 mm (+24.2 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/theta_outer_meniscus": f"{_RISE}: measured 22.7° vs 30.0°, tolerance ±5° (read "
-                                                   "24.1–26.0° before: it flips with the summation order)",
+    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.672 mm vs 3.046 mm (+20.6 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.488 mm vs 2.031 mm (+22.5 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.895 mm vs 1.523 mm (+24.5 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/theta_outer_meniscus": f"{_RISE}: measured 24.8° vs 30.0°, tolerance ±5° (read "
+                                                   "22.7–26.0° before: it flips with the summation order)",
 }
 
 
