@@ -102,9 +102,7 @@ class Simulation:
         dt = self.timestep.limit(n)
         pair = self.capillary if self.capillary.active else None
         self.neighbours.build(self.particles.x, n, pair)   # neighbours at x^n; pairwise force eq. 3 → a_pf
-        self._gravity(n)                                   # a = g
-        self.viscosity.add(n)                              # + viscosity (Morris: eq. 2)
-        self._predict(n, dt)                               # + pairwise force a_pf; u* = u^n + Δt a
+        self._predict(n, dt)                               # a = g + viscosity (eq. 2) + a_pf; u* = u^n + Δt a
         self.pressure.solve(dt, n, self.gravity)           # ρ_i; PPE with free-surface diagonal and wall rows
         self.pressure.correct(n, dt)                       # u^{n+1} = u* − Δt ∇p/ρ
         if self.bodies is not None:
@@ -150,15 +148,14 @@ class Simulation:
                     order[i] = i
 
     @ti.kernel
-    def _gravity(self, n: ti.i32):
-        for i in range(n):
-            self.particles.a[i] = self.gravity[None]
-
-    @ti.kernel
     def _predict(self, n: ti.i32, dt: float):
-        """a_i += a_pf_i (the pairwise force summed in the neighbour walk; 0 without surface tension), then
-        u* = u^n + Δt a for the liquid; u^n kept in v0."""
+        """a_i = g + the viscous acceleration (``viscosity.accumulate``) + a_pf_i (the pairwise force summed in
+        the neighbour walk; 0 without surface tension), then u* = u^n + Δt a for the liquid; u^n kept in v0. One
+        launch for the three loops (a launch costs ≈ 0.15 ms here, as much as a small system's loop)."""
         ps = self.particles
+        for i in range(n):
+            ps.a[i] = self.gravity[None]
+        self.viscosity.accumulate(n)
         for i in range(n):
             ps.a[i] += ps.a_pf[i]
             ps.v0[i] = ps.v[i]

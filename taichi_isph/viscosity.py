@@ -28,6 +28,12 @@ class _PairViscosity:
 
     @ti.kernel
     def add(self, n: ti.i32):
+        """a_i += the viscous acceleration (a kernel of its own; the Simulation's step runs ``accumulate`` inside
+        its predictor's kernel)."""
+        self.accumulate(n)
+
+    @ti.func
+    def accumulate(self, n):
         x, v, kind = ti.static(self.ps.x, self.ps.v, self.ps.kind)
         nb = self.nb
         for i in range(n):
