@@ -43,6 +43,14 @@ def dw_dr(r, h, a_d):
     return res
 
 
+@ti.func
+def dw_dr_over_r(r, h, a_d):
+    """(dW/dr)/r = −5 α_d t³/h² (t = 1 − q/2, 0 beyond the support): ∇_i W_ij = dw_dr_over_r(r) r_ij with no
+    division by r (q/r = 1/h) and no branch. Measured: below, at its callers (pressure.py)."""
+    t = ti.max(1.0 - 0.5 * r / h, 0.0)
+    return -5.0 * a_d / (h * h) * t * t * t
+
+
 def w_np(r, h: float, dim: int):
     q = np.asarray(r, dtype=float) / h
     t = np.clip(1.0 - 0.5 * q, 0.0, None)

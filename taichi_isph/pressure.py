@@ -85,9 +85,13 @@ class PressureProjection:
     # -- B_ij -------------------------------------------------------------------------------------
     @ti.func
     def coef(self, r_ij):
-        r = r_ij.norm()
-        return -2.0 * self.mass / self.rho0**2 * r * kernels.dw_dr(r, self.h, self.a_d) / (
-            r * r + 0.01 * self.h * self.h)
+        r2 = r_ij.norm_sqr()
+        return self.coef_from(r2, kernels.dw_dr_over_r(ti.sqrt(r2), self.h, self.a_d))
+
+    @ti.func
+    def coef_from(self, r2, g):
+        """B_ij = −2 m/ρ0² · r dW/dr/(r² + 0.01 h²) from r2 = r² and g = (dW/dr)/r (``kernels.dw_dr_over_r``)."""
+        return -2.0 * self.mass / self.rho0**2 * r2 * g / (r2 + 0.01 * self.h * self.h)
 
     @ti.func
     def _density(self, n):
@@ -129,9 +133,10 @@ class PressureProjection:
                 for k in range(k0, k1):
                     j = nb.nbr[k]
                     r_ij = nb.disp(x[i], x[j])
-                    r = r_ij.norm()
-                    grad = kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
-                    bij = self.coef(r_ij)
+                    r2 = r_ij.norm_sqr()
+                    dw = kernels.dw_dr_over_r(ti.sqrt(r2), self.h, self.a_d)
+                    grad = dw * r_ij
+                    bij = self.coef_from(r2, dw)
                     if ti.static(self.stored):
                         self.B[k] = bij
                     diag += bij
@@ -353,8 +358,7 @@ class PressureProjection:
                 for k in range(k0, k1):
                     j = nb.nbr[k]
                     r_ij = nb.disp(x[i], x[j])
-                    r = r_ij.norm()
-                    acc -= c * (p[i] + p[j]) * kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
+                    acc -= c * (p[i] + p[j]) * kernels.dw_dr_over_r(r_ij.norm(), self.h, self.a_d) * r_ij
                 self.ps.v[i] += dt * acc
             elif kind[i] == BODY:
                 acc = ti.Vector.zero(float, self.dim)
@@ -363,6 +367,5 @@ class PressureProjection:
                     j = nb.nbr[k]
                     if kind[j] == LIQUID:
                         r_ij = nb.disp(x[i], x[j])
-                        r = r_ij.norm()
-                        acc -= c * (p[i] + p[j]) * kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
+                        acc -= c * (p[i] + p[j]) * kernels.dw_dr_over_r(r_ij.norm(), self.h, self.a_d) * r_ij
                 self.a_body[i] = acc

@@ -52,8 +52,8 @@ class _PairViscosity:
 class MorrisViscosity(_PairViscosity):
     @ti.func
     def pair(self, r_ij, u_ij):
-        r = r_ij.norm()
-        f = r * kernels.dw_dr(r, self.h, self.a_d) / (r * r + 0.01 * self.h * self.h)
+        r2 = r_ij.norm_sqr()
+        f = r2 * kernels.dw_dr_over_r(ti.sqrt(r2), self.h, self.a_d) / (r2 + 0.01 * self.h * self.h)
         return self.c * f * u_ij
 
 
@@ -61,9 +61,9 @@ class MorrisViscosity(_PairViscosity):
 class MonaghanViscosity(_PairViscosity):
     @ti.func
     def pair(self, r_ij, u_ij):
-        r = r_ij.norm()
-        grad = kernels.dw_dr(r, self.h, self.a_d) / r * r_ij
-        return self.c * (self.dim + 2) * u_ij.dot(r_ij) / (r * r + 0.01 * self.h * self.h) * grad
+        r2 = r_ij.norm_sqr()
+        grad = kernels.dw_dr_over_r(ti.sqrt(r2), self.h, self.a_d) * r_ij
+        return self.c * (self.dim + 2) * u_ij.dot(r_ij) / (r2 + 0.01 * self.h * self.h) * grad
 
 
 VISCOSITY_MODELS = {"morris": MorrisViscosity, "monaghan": MonaghanViscosity}

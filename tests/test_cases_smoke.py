@@ -31,15 +31,14 @@ SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
 # "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic;
-# smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of 2026-12-18 00:50 UTC
-# (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`), whose passes and misses are those of
-# `make test` at 19:14–19:36 (cg_tol 1e-4, cells of r_c/2) except the outer meniscus at w = 1.00 mm. The rise moves
-# by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured on 2026-12-14; the
-# serial PPE solve of 8837b57: +20.5 / +22.7 / +25.4 % → +20.5 / +22.3 / +24.8 %). That outer meniscus read 24.7°
-# at 8837b57, 24.6° with cg_tol 1e-4, 26.0° with cells of r_c/2 (its mark removed then) and 24.06° with the
+# smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of 2026-12-18 01:58 UTC
+# (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`, the kernel gradient without a division
+# by r). The rise moves by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured
+# on 2026-12-14; the serial PPE solve of 8837b57: +20.5 / +22.7 / +25.4 % → +20.5 / +22.3 / +24.8 %). The outer
+# meniscus at w = 1.00 mm (no mark: it passes now, 25.1° against 30 ± 5°) flips with the summation order at the
+# tolerance's edge: 24.7° at 8837b57, 24.6° with cg_tol 1e-4, 26.0° with cells of r_c/2, 24.06° with the
 # division-free pairwise force and the storage sorted by cell, 22.7° with the branch-free walk, 24.8° with the
-# vectorised pair loop: within 1–2° of its tolerance, it flips with the summation order. Remove an entry when it
-# passes: the marks are strict.
+# vectorised pair loop (each marked while it missed). Remove an entry when it passes: the marks are strict.
 _CA = "ci run 2026-12-18 at 8 t_cap (CPU f64, jobs=2, wetting map)"
 _RISE = "ci run 2026-12-18 (CPU f64, jobs=2, wetting map)"
 _GAP = ("; the ci gap of 10 dx is 1.7 r_c; at w = 1.00 mm +15.9 / +7.8 / −9.3 % (not settled) at gap 14 / 20 / "
@@ -47,16 +46,14 @@ _GAP = ("; the ci gap of 10 dx is 1.7 r_c; at w = 1.00 mm +15.9 / +7.8 / −9.3 
 XFAIL: dict[str, str] = {
     "contact_angle/smooth,theta0=30/theta_fit": f"{_CA}: measured 37.8° vs 30.0°, tolerance ±5°",
     "contact_angle/smooth,theta0=30/theta_cap": f"{_CA}: measured 37.2° vs 30.0°, tolerance ±5°",
-    "contact_angle/smooth,theta0=150/theta_fit": f"{_CA}: measured 156.1° vs 150.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 63.8° vs 30.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 62.3° vs 30.0°, tolerance ±5°",
+    "contact_angle/smooth,theta0=150/theta_fit": f"{_CA}: measured 156.3° vs 150.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 64.4° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 62.9° vs 30.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 86.7° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 82.3° vs 60.0°, tolerance ±5°",
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.672 mm vs 3.046 mm (+20.6 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.488 mm vs 2.031 mm (+22.5 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.895 mm vs 1.523 mm (+24.5 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/theta_outer_meniscus": f"{_RISE}: measured 24.8° vs 30.0°, tolerance ±5° (read "
-                                                   "22.7–26.0° before: it flips with the summation order)",
+    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.668 mm vs 3.046 mm (+20.4 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.473 mm vs 2.031 mm (+21.8 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.898 mm vs 1.523 mm (+24.6 %), tolerance ±5 %{_GAP}",
 }
 
 
