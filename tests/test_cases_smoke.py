@@ -31,7 +31,7 @@ SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
 # "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic;
-# smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of 2026-12-18 01:58 UTC
+# smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of 2026-12-18 01:47 UTC
 # (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`, the kernel gradient without a division
 # by r). The rise moves by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured
 # on 2026-12-14; the serial PPE solve of 8837b57: +20.5 / +22.7 / +25.4 % → +20.5 / +22.3 / +24.8 %). The outer
