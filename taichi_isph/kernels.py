@@ -34,19 +34,14 @@ def w(r, h, a_d):
 
 @ti.func
 def dw_dr(r, h, a_d):
-    """dW/dr (≤ 0)."""
-    q = r / h
-    res = 0.0
-    if q < 2.0:
-        t = 1.0 - 0.5 * q
-        res = -5.0 * a_d * q * t * t * t / h
-    return res
+    """dW/dr (≤ 0) = r · dw_dr_over_r(r): one formula for both (the engine calls dw_dr_over_r)."""
+    return r * dw_dr_over_r(r, h, a_d)
 
 
 @ti.func
 def dw_dr_over_r(r, h, a_d):
     """(dW/dr)/r = −5 α_d t³/h² (t = 1 − q/2, 0 beyond the support): ∇_i W_ij = dw_dr_over_r(r) r_ij with no
-    division by r (q/r = 1/h) and no branch. Measured: below, at its callers (pressure.py)."""
+    division by r (q/r = 1/h) and no branch (README, "The kernel gradient without a division by r")."""
     t = ti.max(1.0 - 0.5 * r / h, 0.0)
     return -5.0 * a_d / (h * h) * t * t * t
 

@@ -137,11 +137,7 @@ class NeighbourList:
     def disp_to_slot(self, xi, s):
         """Minimum-image displacement x_i − x_j for the particle j = sorted[s], read from the cell-ordered copy
         ``x_sorted`` (contiguous along a run of cells: the walk's loads stream and its pair sums vectorise)."""
-        d = xi - self.x_sorted[s]
-        for a in ti.static(range(self.dim)):
-            if ti.static(self.periodic[a]):
-                d[a] -= self.length[a] * ti.round(d[a] / self.length[a])
-        return d
+        return self.disp(xi, self.x_sorted[s])
 
     @ti.func
     def _in_cells(self, x):
