@@ -30,15 +30,18 @@ CI_CASES = ("capillary_rise", "contact_angle")  # the longest run first: the two
 SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
-# "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic;
-# smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of 2026-12-18 01:47 UTC
-# (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`, the kernel gradient without a division
-# by r). The rise moves by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured
-# on 2026-12-14; the serial PPE solve of 8837b57: +20.5 / +22.7 / +25.4 % → +20.5 / +22.3 / +24.8 %). The outer
-# meniscus at w = 1.00 mm (no mark: it passes now, 25.1° against 30 ± 5°) flips with the summation order at the
-# tolerance's edge: 24.7° at 8837b57, 24.6° with cg_tol 1e-4, 26.0° with cells of r_c/2, 24.06° with the
-# division-free pairwise force and the storage sorted by cell, 22.7° with the branch-free walk, 24.8° with the
-# vectorised pair loop (each marked while it missed). Remove an entry when it passes: the marks are strict.
+# "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic
+# on one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of
+# 2026-12-18 07:00 UTC (`make reproduce` and `python -m validation capillary_rise --tier ci --jobs 2` at 2aa8b3d,
+# the same to the bit at 3a9ef56). The rise moves by up to 1 % of h̄ when only the summation order changes (three
+# neighbour orders measured on 2026-12-14), and the summation order also changes with the machine: the same commit
+# (3a9ef56) read +20.4 / +21.8 / +24.6 % and an outer meniscus of 25.1° at w = 1.00 mm on the machine of
+# 2026-12-18 01:47, and +20.8 / +22.5 / +25.2 % and 24.2° on the one of 07:00 (an Intel Xeon with AVX-512),
+# while the contact angles agree to the printed digits: round-off in what only the rise runs differs between the
+# machines (not identified: the CPU's features or NumPy's build). That meniscus sits at the tolerance's edge (it
+# has read 22.7–26.0° as the summation order changed), so its mark is not strict (XFAIL_NOT_STRICT): it misses
+# on one machine and passes on another.
+# Remove an entry when it passes: the other marks are strict.
 _CA = "ci run 2026-12-18 at 8 t_cap (CPU f64, jobs=2, wetting map)"
 _RISE = "ci run 2026-12-18 (CPU f64, jobs=2, wetting map)"
 _GAP = ("; the ci gap of 10 dx is 1.7 r_c; at w = 1.00 mm +15.9 / +7.8 / −9.3 % (not settled) at gap 14 / 20 / "
@@ -51,10 +54,13 @@ XFAIL: dict[str, str] = {
     "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 62.9° vs 30.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 86.7° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 82.3° vs 60.0°, tolerance ±5°",
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.668 mm vs 3.046 mm (+20.4 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.473 mm vs 2.031 mm (+21.8 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.898 mm vs 1.523 mm (+24.6 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.678 mm vs 3.046 mm (+20.8 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.487 mm vs 2.031 mm (+22.5 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.906 mm vs 1.523 mm (+25.2 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/theta_outer_meniscus": f"{_RISE}: measured 24.2° vs 30.0°, tolerance ±5° (25.1° on "
+                                                     "another machine at the same commit: the summation order)",
 }
+XFAIL_NOT_STRICT = {"capillary_rise/w=1.00mm/theta_outer_meniscus"}
 
 
 def _all_cases() -> list[str]:
@@ -131,7 +137,8 @@ def _ci_checks() -> list:
             names += [k.split("/", 1)[1] for k in tols if k.startswith(label + "/")]
             for metric in dict.fromkeys(names):
                 key = f"{case}/{label}/{metric}"
-                marks = [pytest.mark.xfail(strict=True, reason=XFAIL[key])] if key in XFAIL else []
+                marks = ([pytest.mark.xfail(strict=key not in XFAIL_NOT_STRICT, reason=XFAIL[key])]
+                         if key in XFAIL else [])
                 params.append(pytest.param(case, label, metric, id=key, marks=marks))
     return params
 
