@@ -1,7 +1,7 @@
 """σ verified by the Laplace slope on radii *not* used for the calibration (calibration.json:
 2D R = 20, 25, 30 dx; 3D R = 7, 9, 11 dx). Only pressure differences count: the bulk carries the
-≈ 9.4 σ/r_c virial offset (physics.md §3). The spurious-velocity magnitude is reported as a capillary
-number μ|u|max/σ."""
+≈ 9.4 σ_mf/r_c virial offset (18.8 σ/r_c with the calibrated strengths; physics.md §3). The spurious-velocity
+magnitude is reported as a capillary number μ|u|max/σ."""
 
 import pytest
 

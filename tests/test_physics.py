@@ -7,7 +7,7 @@ import pytest
 
 from taichi_isph import observers, scenarios
 from taichi_isph.particles import LIQUID
-from taichi_isph.simulation import Observer, SimulationBlewUp
+from taichi_isph.simulation import Observer
 
 pytestmark = pytest.mark.slow
 RHO, SIGMA = 1000.0, 0.072
@@ -135,17 +135,20 @@ def _tall_nonwetting_bridge(dt_safety: float):
     return sim
 
 
-@pytest.mark.xfail(strict=True, raises=SimulationBlewUp,
-                   reason="measured 2026-12-17: the time step collapses at step 62 (README, known instability); "
-                          "tolerance: 150 steps without a blow-up")
 def test_nonwetting_tall_bridge_is_stable_at_the_default_step(ti_cpu):
+    """The README's known instability, fixed by the density term's weight (density_relax 0.15; at 0.05 the time
+    step collapsed at step 62): 150 steps at the default step with the liquid's speed bounded."""
     sim = _tall_nonwetting_bridge(1.0)
     sim.run(1.0, max_steps=150, progress=False)
+    print(f"|u|max = {sim.timestep.vmax:.3f} m/s, CG {sim.pressure.iterations}, Δt limit {sim.timestep.binding}")
+    assert sim.steps == 150
+    assert sim.timestep.vmax < 2.0
 
 
 def test_nonwetting_tall_bridge_is_stable_at_three_quarters_step(ti_cpu):
-    """The workaround the blow-up message names: the same bridge at dt_safety = 0.75 runs past step 62 with
-    the liquid's speed bounded (|u|max ≈ 1 m/s from the initial rectangle's relaxation; 400 m/s at the blow-up)."""
+    """The workaround the blow-up message names: the same bridge at dt_safety = 0.75 runs 150 steps with the
+    liquid's speed bounded (|u|max ≈ 1 m/s from the initial rectangle's relaxation; 400 m/s at the blow-up of the
+    default step with density_relax 0.05)."""
     sim = _tall_nonwetting_bridge(0.75)
     sim.run(1.0, max_steps=150, progress=False)
     print(f"|u|max = {sim.timestep.vmax:.3f} m/s, CG {sim.pressure.iterations}")
