@@ -40,7 +40,7 @@ class SimParams:
     ppe_coefficients: str = "stored"          # B_ij "stored" per step, or "on_the_fly" (−3.6 KB/particle in 3D)
     density_relax: float = 0.15               # compression-only density-invariance weight α (physics.md §4); 0.15, not
     #   0.05: at 0.05 a 2D bridge 110 dx long on a β = 0.097 wall grew a pressure mode ×1.9 per step (0.08 marginal,
-    #   0.1 stable; README, known instability); static drops do not feel it (same centre pressure to 0.1 Pa)
+    #   0.1 stable; README, a fixed instability); static drops do not feel it (same centre pressure to 0.1 Pa)
     cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
     dt_safety: float = 1.0                    # multiplies every Δt limit (1: the limits as derived)
     dt_max: float = math.inf                  # optional hard cap on Δt [s]

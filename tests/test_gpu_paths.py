@@ -3,7 +3,8 @@ the engine is chosen by ``runtime.on_cpu()`` alone: the neighbour scatter by ato
 PPE solved by one launch of parallel loops per CG iteration (never the serial kernel), and the multigrid's
 coarse levels one kernel each (never the serial coarse cycle, never inside the CG iteration's kernel). With
 ``on_cpu`` patched to False these paths run here and must give the physics of the CPU paths: the same
-pressures and motion to the CG tolerance (cg_tol = 1e-4), not to the bit (sums run in other orders)."""
+pressures and motion to the CG tolerance (cg_tol = 1e-4); they need not agree to the bit (sums may run in other
+orders), though at these sizes on 2 threads they do."""
 
 import numpy as np
 import pytest

@@ -129,28 +129,14 @@ def test_sessile_contact_line_moves(ti_cpu):
     assert a1 > 1.2 * a0
 
 
-def _tall_nonwetting_bridge(dt_safety: float):
-    """The README's known instability: a 2D bridge 45 dx tall between plates of the map's 150° (β = 0.097)."""
+@pytest.mark.parametrize("dt_safety", [1.0, 0.75])
+def test_nonwetting_tall_bridge_is_stable(ti_cpu, dt_safety):
+    """The README's fixed instability: a 2D bridge 45 dx tall (110 dx long) between plates of the map's 150°
+    (β = 0.097). At density_relax 0.05 the default step collapsed at step 62 (|u|max 400 m/s) and 0.75 of it,
+    the workaround the blow-up message names, ran; at 0.15 both run 150 steps with the liquid's speed bounded
+    (|u|max ≈ 1 m/s from the initial rectangle's relaxation)."""
     sim, _ = scenarios.plate_bridge(90, gap_dx=45, adhesion_ratio=0.097, dt_safety=dt_safety)
-    return sim
-
-
-def test_nonwetting_tall_bridge_is_stable_at_the_default_step(ti_cpu):
-    """The README's known instability, fixed by the density term's weight (density_relax 0.15; at 0.05 the time
-    step collapsed at step 62): 150 steps at the default step with the liquid's speed bounded."""
-    sim = _tall_nonwetting_bridge(1.0)
     sim.run(1.0, max_steps=150, progress=False)
     print(f"|u|max = {sim.timestep.vmax:.3f} m/s, CG {sim.pressure.iterations}, Δt limit {sim.timestep.binding}")
-    assert sim.steps == 150
-    assert sim.timestep.vmax < 2.0
-
-
-def test_nonwetting_tall_bridge_is_stable_at_three_quarters_step(ti_cpu):
-    """The workaround the blow-up message names: the same bridge at dt_safety = 0.75 runs 150 steps with the
-    liquid's speed bounded (|u|max ≈ 1 m/s from the initial rectangle's relaxation; 400 m/s at the blow-up of the
-    default step with density_relax 0.05)."""
-    sim = _tall_nonwetting_bridge(0.75)
-    sim.run(1.0, max_steps=150, progress=False)
-    print(f"|u|max = {sim.timestep.vmax:.3f} m/s, CG {sim.pressure.iterations}")
     assert sim.steps == 150
     assert sim.timestep.vmax < 2.0
