@@ -44,7 +44,10 @@ ASSUMPTIONS = [
     "for θ0 > 90° a cap already at the target angle with the same volume, because a half-disc start "
     "launches hydrophobic drops off the wall (physics.md §11). For θ0 > 90° the case therefore "
     "checks that the target cap is an equilibrium that stays on the wall, not that it is reached "
-    "from another shape.",
+    "from another shape. θ0 = 30° and 60° run from both sides: the half-disc (the line advances) and, as "
+    "the variants ',start=target', the θ0 cap itself (the line recedes if the static angle is larger). "
+    "Each is judged by the same tolerance; their difference (combined/<label>:start_dependence_fit, "
+    "reported only) is 0 on an ideal wall, and a pinned contact line keeps whichever angle it starts at.",
     "Resolution: dx = 10 μm, R0 = 20 dx at ci (2D) and paper (3D); smoke: R0 = 8 dx and a few steps "
     "(checks only that it runs and stays finite). The substrate is periodic along the wall and "
     "wall_layers(params) thick (≥ r_c and ≥ 2h), as built by scenarios.sessile_drop.",
@@ -127,13 +130,19 @@ TIERS = {
 }
 
 _ALL = [{"label": _label(p, t), "profile": p, "theta0": t} for p in PROFILES for t in THETAS]
+# The same wetting approached from the other side: for θ0 ≤ 90° the paper's half-disc start spreads (the contact
+# line advances); these drops start as the θ0 cap itself, so that the pair brackets the static angle and
+# combine() reports how far the two ends lie apart (0 on an ideal wall; a pinned line keeps each start's angle).
+OTHER_SIDE = (30.0, 60.0)
+_FROM_CAP = [{"label": _label(p, t) + ",start=target", "profile": p, "theta0": t, "start": "target"}
+             for p in PROFILES for t in OTHER_SIDE]
 VARIANTS = {
     "smoke": [
         {"label": _label("smooth", 60.0), "profile": "smooth", "theta0": 60.0},
         {"label": _label("cosine", 120.0), "profile": "cosine", "theta0": 120.0},
     ],
-    "ci": _ALL,
-    "paper": _ALL,
+    "ci": _ALL + _FROM_CAP,
+    "paper": _ALL + _FROM_CAP,
 }
 
 
@@ -327,6 +336,18 @@ TOLERANCES = {
     "paper": {"theta_fit": Tolerance("abs", 3.0, _PAPER_TOL), "theta_cap": Tolerance("abs", 3.0, _PAPER_TOL)},
 }
 
+def combine(measured: dict) -> tuple[dict, dict]:
+    """Start dependence of the relaxed angle, per profile and θ0 ≤ 90°: θ_fit from the half-disc minus θ_fit from
+    the θ0 cap (reported, not judged: 0 on an ideal wall, where one static angle is reached from either side)."""
+    out = {}
+    for p in PROFILES:
+        for t in OTHER_SIDE:
+            spread, cap = measured.get(_label(p, t), {}), measured.get(_label(p, t) + ",start=target", {})
+            if "theta_fit" in spread and "theta_fit" in cap:
+                out[f"{_label(p, t)}:start_dependence_fit"] = spread["theta_fit"] - cap["theta_fit"]
+    return out, {}
+
+
 # The paper shows Figs. 1-2 only (profiles, θ(t)); it states no number to compare with.
 PAPER: dict = {}
 
@@ -344,6 +365,11 @@ def _variants(result: dict) -> list[tuple[str, dict, dict]]:
     return out
 
 
+def _from_cap(prm: dict) -> bool:
+    """A drop of θ0 ≤ 90° started as the θ0 cap (OTHER_SIDE) rather than as the paper's half-disc."""
+    return prm.get("start") == "target" and prm.get("theta0", 180.0) <= 90.0
+
+
 def _arr(v) -> np.ndarray:
     return np.asarray([np.nan if a is None else a for a in v], float)
 
@@ -355,7 +381,9 @@ def figures(result: dict, outdir: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     outdir = Path(outdir)
-    runs = _variants(result)
+    every = _variants(result)
+    runs = [r for r in every if not _from_cap(r[1])]  # the paper's starts (Fig. 1, the summary)
+    from_cap = [r for r in every if _from_cap(r[1])]
     if not runs:
         return []
     profiles = [pr for pr in PROFILES if any(prm.get("profile") == pr for _, prm, _ in runs)]
@@ -403,6 +431,11 @@ def figures(result: dict, outdir: Path) -> list[Path]:
             ax.plot(t, _arr(s["theta_cap"]), color=colors[th], ls="--", lw=0.8, label=f"{th:g}°: cap")
             ax.plot(t, reg, color=colors[th], ls=":", lw=0.8, label=f"{th:g}°: regression (paper)")
             ax.axhline(th, color=colors[th], lw=0.5, alpha=0.6)
+        for _, prm, s in from_cap:
+            th = prm["theta0"]
+            if prm.get("profile") == pr and th in pick:
+                ax.plot(_arr(s["t_tcap"]), _arr(s["theta_fit"]), color=colors[th], ls="-.", lw=1.4,
+                        label=f"{th:g}°: circle fit, from the {th:g}° cap")
         ax.set_xlabel("t / t_cap")
         ax.set_ylabel("θ [deg]")
         ax.set_title(f"contact angle vs time, profile '{pr}'", fontsize=9)
