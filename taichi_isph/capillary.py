@@ -125,7 +125,7 @@ def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: flo
     where no map exists (3D, the cosine profile) or with mode="young". Returns (β, from_map).
 
     Why a map (physics.md §11): with eq. 6 a 30° wall reads ≈ 47° on one wall in this model (plate bridges,
-    sessile drops, single-wall menisci; README, wetting note). The map is measured on liquid bridges
+    sessile drops, single-wall menisci; docs/measurements.md, wetting note). The map is measured on liquid bridges
     between two plates 30 dx apart, a geometry no validation case uses."""
     pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
     if mode == "young" or not pts:

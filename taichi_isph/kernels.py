@@ -41,7 +41,7 @@ def dw_dr(r, h, a_d):
 @ti.func
 def dw_dr_over_r(r, h, a_d):
     """(dW/dr)/r = −5 α_d t³/h² (t = 1 − q/2, 0 beyond the support): ∇_i W_ij = dw_dr_over_r(r) r_ij with no
-    division by r (q/r = 1/h) and no branch (README, "The kernel gradient without a division by r")."""
+    division by r (q/r = 1/h) and no branch (bench/README.md, "The kernel gradient without a division by r")."""
     t = ti.max(1.0 - 0.5 * r / h, 0.0)
     return -5.0 * a_d / (h * h) * t * t * t
 

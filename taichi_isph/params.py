@@ -33,14 +33,15 @@ class SimParams:
     domain_lo: tuple[float, ...] = (0.0, 0.0)  # cell-grid box [m]; periodic axes wrap on it
     domain_hi: tuple[float, ...] = (1.0e-3, 1.0e-3)
     periodic: tuple[bool, ...] = (False, False)
-    cg_tol: float = 1.0e-4                    # relative residual ‖b − Ap‖/‖b‖ of the pressure solve (see README)
+    cg_tol: float = 1.0e-4                    # relative residual ‖b − Ap‖/‖b‖ of the pressure solve (bench/README.md)
     cg_max_iter: int = 500
     cg_serial_entries: int = 500_000          # PPE solved in one serial kernel up to this many neighbour entries (CPU)
     cg_preconditioner: str = "auto"           # above cg_serial_entries: "multigrid" (multigrid.py), "jacobi", or "auto"
     ppe_coefficients: str = "stored"          # B_ij "stored" per step, or "on_the_fly" (−3.6 KB/particle in 3D)
     density_relax: float = 0.15               # compression-only density-invariance weight α (physics.md §4); 0.15, not
     #   0.05: at 0.05 a 2D bridge 110 dx long on a β = 0.097 wall grew a pressure mode ×1.9 per step (0.08 marginal,
-    #   0.1 stable; README, a fixed instability); static drops do not feel it (same centre pressure to 0.1 Pa)
+    #   0.1 stable; docs/measurements.md, a fixed instability); static drops do not feel it (same centre pressure
+    #   to 0.1 Pa)
     cfl: float = 0.25                         # Δt ≤ cfl h/|u|max
     dt_safety: float = 1.0                    # multiplies every Δt limit (1: the limits as derived)
     dt_max: float = math.inf                  # optional hard cap on Δt [s]

@@ -288,7 +288,7 @@ class Simulation:
                 f"{self.timestep.vmax:.3e} m/s, |p|max = {self.timestep.pmax:.3e} Pa) < {DT_COLLAPSE:g} x the "
                 f"viscous/capillary/gravity limit {fixed:.3e} s; rerun with dt_safety < "
                 f"{self.params.dt_safety:g} or a larger density_relax (a 2D bridge 110 dx long on a 150° wall needed "
-                f"0.75 at density_relax 0.05, README)")
+                f"0.75 at density_relax 0.05, docs/measurements.md)")
         if self.pressure.residual > 1e-2 and self.pressure.iterations >= self.params.cg_max_iter:
             raise FloatingPointError(f"pressure solve did not converge (residual {self.pressure.residual:.2e} "
                                      f"after {self.pressure.iterations} iterations)")

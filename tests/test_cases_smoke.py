@@ -45,7 +45,7 @@ CI_TIMEOUT_S = 1500.0
 _CA = "ci run 2026-12-18 at 8 t_cap (CPU f64, jobs=2, wetting map)"
 _RISE = "ci run 2026-12-18 (CPU f64, jobs=2, wetting map)"
 _GAP = ("; the ci gap of 10 dx is 1.7 r_c; at w = 1.00 mm +15.9 / +7.8 / −9.3 % (not settled) at gap 14 / 20 / "
-        "28 dx (README, capillary rise)")
+        "28 dx (docs/measurements.md, capillary rise)")
 XFAIL: dict[str, str] = {
     "contact_angle/smooth,theta0=30/theta_fit": f"{_CA}: measured 37.8° vs 30.0°, tolerance ±5°",
     "contact_angle/smooth,theta0=30/theta_cap": f"{_CA}: measured 37.2° vs 30.0°, tolerance ±5°",

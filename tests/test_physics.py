@@ -131,8 +131,8 @@ def test_sessile_contact_line_moves(ti_cpu):
 
 @pytest.mark.parametrize("dt_safety", [1.0, 0.75])
 def test_nonwetting_tall_bridge_is_stable(ti_cpu, dt_safety):
-    """The README's fixed instability: a 2D bridge 45 dx tall (110 dx long) between plates of the map's 150°
-    (β = 0.097). At density_relax 0.05 the default step collapsed at step 62 (|u|max 400 m/s) and 0.75 of it,
+    """The fixed instability (docs/measurements.md): a 2D bridge 45 dx tall (110 dx long) between plates of the
+    map's 150° (β = 0.097). At density_relax 0.05 the default step collapsed at step 62 (|u|max 400 m/s) and 0.75 of it,
     the workaround the blow-up message names, ran; at 0.15 both run 150 steps with the liquid's speed bounded
     (|u|max ≈ 1 m/s from the initial rectangle's relaxation)."""
     sim, _ = scenarios.plate_bridge(90, gap_dx=45, adhesion_ratio=0.097, dt_safety=dt_safety)

@@ -5,7 +5,7 @@
 Why (physics.md §11): Young's relation s_sl = s_ll (1 + cos θ)/2 (paper eq. 6) assumes that cohesion
 and adhesion scale alike with s. In ISPH the bulk pressure also acts between liquid and wall particles
 (extrapolated wall pressure), and that part does not scale with β: with eq. 6 a 30° wall reads ≈ 46°
-on one wall (README, wetting note). As for σ, the map is *measured*, and on a geometry that no
+on one wall (docs/measurements.md, wetting note). As for σ, the map is *measured*, and on a geometry that no
 validation case uses: a 2D liquid bridge between two plates 30 dx apart (scenarios.plate_bridge,
 μ = 0.005 Pa s, 5 capillary times of R = gap/2, both menisci's arc-fit angle from
 observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set for

@@ -51,7 +51,7 @@ ASSUMPTIONS = [
     "apart (tools/calibrate_wetting.py): the wall's single-wall angle, which theta_outer_meniscus checks. "
     "The gap at ci (10 dx) is narrower than 2 r_c = 12 dx, so liquid in it feels both plates: with Young's "
     "eq. 6 (`--set wetting=young`) the gap rose as if 30° (−0.4/+0.3/+1.6 %) while the outer menisci read "
-    "43–46° (measured 2026-12-13; README, wetting note).",
+    "43–46° (measured 2026-12-13; docs/measurements.md, wetting note).",
     "Resolution: dx = w / gap_dx with gap_dx = 10 at ci, 20 at paper (the same particle count across "
     "every gap); smoke: gap_dx = 6 and a few steps (checks only that it runs).",
     "Plates: thickness = wall_layers(params) layers (≥ r_c and ≥ 2h, physics.md §3), bottom edge "

@@ -69,7 +69,7 @@ ASSUMPTIONS = [
     "Adhesion: the engine default wetting='calibrated': β = s_sl/s_ll from the measured θ(β) map of the smooth "
     "profile in 2D (tools/calibrate_wetting.py, taichi_isph/calibration.json), measured on a liquid bridge "
     "between two plates 30 dx apart; no sessile drop enters it, so these drops verify it. Young's eq. 6 "
-    "(the paper's relation) reads a 30° wall as ≈ 48° in this model (README, wetting note) and runs with "
+    "(the paper's relation) reads a 30° wall as ≈ 48° in this model (docs/measurements.md, wetting note) and runs with "
     "`--set wetting=young`. The paper's cosine profile has no map (its contact line pins, "
     "tools/wetting_cosine_2d.json) and runs with Young's eq. 6; 3D runs use eq. 6 too (no 3D map).",
     "Both pairwise profiles at ci and paper: the engine default 'smooth' (r_c = 6 dx, h = 2 dx) and "
@@ -123,6 +123,11 @@ def _label(profile: str, theta: float) -> str:
     return f"{profile},theta0={theta:g}"
 
 
+def _cap_label(profile: str, theta: float) -> str:
+    """The label of the same drop started as the θ0 cap (OTHER_SIDE)."""
+    return _label(profile, theta) + ",start=target"
+
+
 TIERS = {
     "smoke": {"dim": 2, "radius_dx": 8.0, "t_end_tcap": 0.2, "sample_tcap": 0.02, "max_steps": 12},
     "ci": {"dim": 2, "radius_dx": 20.0, "t_end_tcap": 8.0},
@@ -134,7 +139,7 @@ _ALL = [{"label": _label(p, t), "profile": p, "theta0": t} for p in PROFILES for
 # line advances); these drops start as the θ0 cap itself, so that the pair brackets the static angle and
 # combine() reports how far the two ends lie apart (0 on an ideal wall; a pinned line keeps each start's angle).
 OTHER_SIDE = (30.0, 60.0)
-_FROM_CAP = [{"label": _label(p, t) + ",start=target", "profile": p, "theta0": t, "start": "target"}
+_FROM_CAP = [{"label": _cap_label(p, t), "profile": p, "theta0": t, "start": "target"}
              for p in PROFILES for t in OTHER_SIDE]
 VARIANTS = {
     "smoke": [
@@ -336,13 +341,14 @@ TOLERANCES = {
     "paper": {"theta_fit": Tolerance("abs", 3.0, _PAPER_TOL), "theta_cap": Tolerance("abs", 3.0, _PAPER_TOL)},
 }
 
+
 def combine(measured: dict) -> tuple[dict, dict]:
     """Start dependence of the relaxed angle, per profile and θ0 ≤ 90°: θ_fit from the half-disc minus θ_fit from
     the θ0 cap (reported, not judged: 0 on an ideal wall, where one static angle is reached from either side)."""
     out = {}
     for p in PROFILES:
         for t in OTHER_SIDE:
-            spread, cap = measured.get(_label(p, t), {}), measured.get(_label(p, t) + ",start=target", {})
+            spread, cap = measured.get(_label(p, t), {}), measured.get(_cap_label(p, t), {})
             if "theta_fit" in spread and "theta_fit" in cap:
                 out[f"{_label(p, t)}:start_dependence_fit"] = spread["theta_fit"] - cap["theta_fit"]
     return out, {}
