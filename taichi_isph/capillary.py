@@ -124,9 +124,10 @@ def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: flo
     the profile and dimension (monotone interpolation in cos θ, tools/calibrate_wetting.py), Young's eq. 6
     where no map exists (3D, the cosine profile) or with mode="young". Returns (β, from_map).
 
-    Why a map (physics.md §11): with eq. 6 a 30° wall reads ≈ 47° on one wall in this model (plate bridges,
-    sessile drops, single-wall menisci; docs/measurements.md, wetting note). The map is measured on liquid bridges
-    between two plates 30 dx apart, a geometry no validation case uses."""
+    Why a map (physics.md §11): eq. 6 is off by −5° at 30° to +35° at 150° in this model (plate bridges with
+    the walls' pressure share of pressure.py, 2026-12-18; with the earlier pairwise-acceleration extrapolation a
+    30° wall read ≈ 47°: docs/measurements.md). The map is measured on liquid bridges between two plates 30 dx
+    apart, a geometry no validation case uses (tools/calibrate_wetting.py)."""
     pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
     if mode == "young" or not pts:
         return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False

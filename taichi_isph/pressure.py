@@ -14,13 +14,25 @@ D_i = max(Σ_j B_ij, A_full), with A_full the diagonal of a full-support particl
 lattice*; no surface detector enters the PPE. Solved by preconditioned CG, warm-started: Jacobi, or for
 large systems the aggregation-multigrid V-cycle of multigrid.py.
 
-Walls (physics.md §6), never clamped to p ≥ 0: the hydrostatic extrapolation of Adami et al. (2012,
-J. Comput. Phys. 231, 7057, eq. 27) with the pairwise acceleration added (physics.md §10),
-p_w = Σ_f B_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)] / Σ_f B_wf, weighted by the PPE coefficients
-B_wf instead of W_wf, so that it can be solved *with* the liquid rows: the matrix stays symmetric
-positive definite and the wall pressure is not lagged by a step (a lagged Shepard extrapolation let a
-hydrostatic column sink). Wall particles as plain PPE unknowns with u* = u_wall were tried and let the
-liquid penetrate the wall: the max-rule diagonal makes the wall's far side a p = 0 surface.
+Solid particles (physics.md §6), never clamped to p ≥ 0: the hydrostatic extrapolation of Adami et al.
+(2012, J. Comput. Phys. 231, 7057, eq. 27), weighted by the PPE coefficients B_wf instead of W_wf so that it
+is solved *with* the liquid rows (the matrix stays symmetric positive definite and the wall pressure is not
+lagged by a step: a lagged Shepard extrapolation let a hydrostatic column sink). Fixed walls (WALL) carry
+the adhesion's share β_w of the liquid's pressure,
+
+    p_w = [β_w Σ_f B_wf p_f + Σ_f B_wf ρ (g − a_w)·(x_w − x_f)] / Σ_f B_wf,   β_w = min(s_sl/s_ll, 1) (≥ 0.01),
+
+because the liquid's solved pressure carries the virial of its cohesion s_ll (the bulk P0, falling to 0
+across the interface) and a wall interacts with the liquid through s_sl = β s_ll, whose virial is β times
+the liquid's *local* one (docs/measurements.md, "The wall's share of the liquid pressure"). With β_w = 1 (no
+surface tension) it is Adami's extrapolation. The unknown of a wall row is q_w = p_w/β_w and the row is
+multiplied by β_w: off-diagonals −β_w B_wf both ways, so A stays symmetric, and positive definite for
+β_w ≤ 1 (each liquid–wall pair adds B_wf (p_f − β_w q_w)² + β_w (1 − β_w) B_wf q_w² to the energy form).
+Rigid grains (BODY) keep Adami's form with the liquid's pairwise acceleration added instead (physics.md
+§10), p_w = Σ_f B_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)] / Σ_f B_wf: on their lattice-cut shells the
+wall's share alone let 349–412 liquid particles into the 3D grains of the drainage case. Wall particles as
+plain PPE unknowns with u* = u_wall were tried and let the liquid penetrate the wall: the max-rule
+diagonal makes the wall's far side a p = 0 surface.
 
 Pressure gradient: the symmetric, momentum-conserving form (paper eq. 2)
     a_i^p = −Σ_j m (p_i/ρ_i² + p_j/ρ_j²) ∇_iW_ij        (ρ = ρ0: incompressible)
@@ -31,7 +43,7 @@ import taichi as ti
 
 from . import kernels, runtime
 from .multigrid import AggregationMultigrid
-from .particles import BODY, LIQUID
+from .particles import BODY, LIQUID, WALL
 
 
 def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dict[str, float]:
@@ -61,6 +73,8 @@ class PressureProjection:
         self.rho_ref, self.a_full = sums["rho_ref"], sums["a_full"]
         cap = particles.capacity
         self.solved = ti.field(ti.i32, cap)     # 1: p is a PPE unknown
+        self.wall_share = ti.field(float, ())   # β_w of the WALL rows (module docstring); set by set_wall_share
+        self.wall_share[None] = 1.0
         self.diag = ti.field(float, cap)        # D_i
         self.b = ti.field(float, cap)
         self.r = ti.field(float, cap)
@@ -81,6 +95,18 @@ class PressureProjection:
         # the serial solve pays on a CPU's thread pool only: on a GPU one thread would run it (never serial)
         self.serial_cg_entries = params.cg_serial_entries if runtime.on_cpu() else -1
         self.mg = AggregationMultigrid.build(self, params)  # None: Jacobi (see multigrid.py)
+
+    WALL_SHARE_MIN = 0.01  # floor of β_w: a wall row scaled by 0 would be singular (β = 0: no adhesion)
+
+    def set_wall_share(self, s_ll: float, s_sl: float) -> None:
+        """β_w = min(s_sl/s_ll, 1) from the pair strengths, at least WALL_SHARE_MIN (1 without surface tension)."""
+        beta = s_sl / s_ll if s_ll > 0.0 else 1.0
+        self.wall_share[None] = min(max(beta, self.WALL_SHARE_MIN), 1.0)
+
+    @ti.func
+    def share(self, k):
+        """β_w for a WALL particle of kind k, 1 for the others: the scale of its unknown, p = β_w q."""
+        return ti.select(k == WALL, self.wall_share[None], 1.0)
 
     # -- B_ij -------------------------------------------------------------------------------------
     @ti.func
@@ -125,6 +151,8 @@ class PressureProjection:
             self.solved[i] = solved
             if not solved:
                 self.ps.p[i] = 0.0
+            elif kind[i] == WALL:
+                self.ps.p[i] /= self.wall_share[None]  # warm start: the unknown is q_w = p_w/β_w
         for i in range(n):
             diag, rhs = 0.0, 0.0
             if kind[i] == LIQUID:
@@ -138,12 +166,13 @@ class PressureProjection:
                     grad = dw * r_ij
                     bij = self.coef_from(r2, dw)
                     if ti.static(self.stored):
-                        self.B[k] = bij
+                        self.B[k] = bij * self.share(kind[j])
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
                 rhs = -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
                 diag = ti.max(diag, self.a_full)
             elif self.solved[i]:
+                share = self.share(kind[i])
                 k0, k1 = nb.row(i)
                 for k in range(k0, k1):
                     j = nb.nbr[k]
@@ -151,7 +180,11 @@ class PressureProjection:
                     if kind[j] == LIQUID:
                         r_wj = nb.disp(x[i], x[j])
                         bij = self.coef(r_wj)
-                        rhs += bij * self.rho0 * (g[None] + self.ps.a_pf[j] - self.ps.a_w[i]).dot(r_wj)
+                        a_pf = ti.Vector.zero(float, self.dim)  # grains only (module docstring)
+                        if kind[i] == BODY:
+                            a_pf = self.ps.a_pf[j]
+                        rhs += bij * self.rho0 * (g[None] + a_pf - self.ps.a_w[i]).dot(r_wj)
+                        bij *= share
                     if ti.static(self.stored):
                         self.B[k] = bij
                     diag += bij
@@ -179,7 +212,7 @@ class PressureProjection:
             if ti.static(self.stored):
                 s -= self.B[k] * src[j]
             elif kind[i] == LIQUID or kind[j] == LIQUID:
-                s -= self.coef(nb.disp(x[i], x[j])) * src[j]
+                s -= self.coef(nb.disp(x[i], x[j])) * self.share(kind[i]) * self.share(kind[j]) * src[j]
         return s
 
     # -- Jacobi-PCG, one row at a time: shared by the parallel kernels and the serial solve ----------
@@ -315,6 +348,17 @@ class PressureProjection:
         0.1–0.3 ms, three per iteration. Larger systems precondition
         the CG with the aggregation multigrid's V-cycle where ``self.mg`` exists (multigrid.py), else Jacobi."""
         self._assemble(n, dt, gravity)
+        self._solve(n)
+        self._wall_pressures(n)
+
+    @ti.kernel
+    def _wall_pressures(self, n: ti.i32):
+        """p_w = β_w q_w on the solved WALL rows (module docstring)."""
+        for i in range(n):
+            if self.solved[i] and self.ps.kind[i] == WALL:
+                self.ps.p[i] *= self.wall_share[None]
+
+    def _solve(self, n: int) -> None:
         if self.nb.used <= self.serial_cg_entries:
             it, rel = self._cg_serial(n, self.tol, self.max_iter)
             self.iterations, self.residual, self.method = int(it), float(rel), "serial"

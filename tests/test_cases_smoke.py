@@ -32,35 +32,28 @@ CI_TIMEOUT_S = 1500.0
 
 # "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic
 # on one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of
-# 2026-12-18 07:33 UTC (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`, density_relax 0.15;
-# at 0.05, same machine, 07:00: the contact angles within 1°, the rise +20.8 / +22.5 / +25.2 %, the meniscus
-# 24.2°). The rise moves by up to 1 % of h̄ when only the summation order changes (three neighbour orders
-# measured on 2026-12-14), and the summation order also changes with the machine: 3a9ef56 read +20.4 / +21.8 /
-# +24.6 % and an outer meniscus of 25.1° at w = 1.00 mm on the machine of 2026-12-18 01:47, and +20.8 / +22.5 /
-# +25.2 % and 24.2° on the one of 07:00 (an Intel Xeon with AVX-512), while the contact angles agreed to the
-# printed digits: round-off in what only the rise runs differs between the machines (not identified: the CPU's
-# features or NumPy's build). That meniscus sits at the tolerance's edge (it has read 22.7–26.0° as the
-# summation order changed), so its mark is not strict (XFAIL_NOT_STRICT): it misses on one machine and passed on
-# another. Remove an entry when it passes: the other marks are strict.
-_CA = "ci run 2026-12-18 at 8 t_cap (CPU f64, jobs=2, wetting map)"
+# 2026-12-18 (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`, the walls' pressure share
+# β_w and the map re-measured with it; docs/measurements.md). The rise moves by up to 1 % of h̄ when only the
+# summation order changes (three neighbour orders measured on 2026-12-14), and the summation order also changes
+# with the machine (the rise runs read up to 1 % apart on two machines, the contact angles the same to the printed
+# digits). No mark is non-strict now (XFAIL_NOT_STRICT): the rise misses lie ≥ 1.6 % of h̄ beyond the tolerance,
+# more than the machines differ, and the contact angles agree between machines. Remove an entry when it passes.
+_CA = "ci run 2026-12-18 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
 _RISE = "ci run 2026-12-18 (CPU f64, jobs=2, wetting map)"
-_GAP = ("; the ci gap of 10 dx is 1.7 r_c; at w = 1.00 mm +15.9 / +7.8 / −9.3 % (not settled) at gap 14 / 20 / "
-        "28 dx (docs/measurements.md, capillary rise)")
+_GAP = ("; the same runs' outer menisci read 25.7 / 26.2 / 28.1° (implying +4.0 / +3.6 / +1.9 %) and the gap rises "
+        "1.03 / 1.04 / 1.06× what they imply, at the ci gap of 1.7 r_c (docs/measurements.md)")
 XFAIL: dict[str, str] = {
-    "contact_angle/smooth,theta0=30/theta_fit": f"{_CA}: measured 37.8° vs 30.0°, tolerance ±5°",
-    "contact_angle/smooth,theta0=30/theta_cap": f"{_CA}: measured 37.2° vs 30.0°, tolerance ±5°",
-    "contact_angle/smooth,theta0=150/theta_fit": f"{_CA}: measured 156.0° vs 150.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 63.7° vs 30.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 62.2° vs 30.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 86.5° vs 60.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 82.0° vs 60.0°, tolerance ±5°",
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.678 mm vs 3.046 mm (+20.8 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.474 mm vs 2.031 mm (+21.8 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.899 mm vs 1.523 mm (+24.7 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/theta_outer_meniscus": f"{_RISE}: measured 24.4° vs 30.0°, tolerance ±5° (25.1° on "
-                                                     "another machine, 3a9ef56: the summation order)",
+    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 46.7° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 44.7° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 77.0° vs 60.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 73.8° vs 60.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=120/theta_cap": f"{_CA}: measured 125.8° vs 120.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=150/theta_fit": f"{_CA}: measured 163.3° vs 150.0°, tolerance ±5°",
+    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.249 mm vs 3.046 mm (+6.7 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.190 mm vs 2.031 mm (+7.8 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.638 mm vs 1.523 mm (+7.6 %), tolerance ±5 %{_GAP}",
 }
-XFAIL_NOT_STRICT = {"capillary_rise/w=1.00mm/theta_outer_meniscus"}
+XFAIL_NOT_STRICT: set[str] = set()
 
 
 def _all_cases() -> list[str]:

@@ -75,3 +75,44 @@ def test_default_solver_tolerance_bounds_the_pressure_error(ti_cpu, dim):
     (it, p), (it_ref, p_ref) = out
     assert 0 < it < it_ref
     assert np.abs(p - p_ref).max() <= 2e-3 * sim.params.sigma / radius
+
+
+@pytest.mark.parametrize("beta", [0.5, 1.2])
+def test_wall_pressure_carries_the_adhesion_share(ti_cpu, beta):
+    """Every solved WALL row holds p_w Σ_f B_wf = β_w Σ_f B_wf p_f + Σ_f B_wf ρ0 g·(x_w − x_f) with
+    β_w = min(s_sl/s_ll, 1) (pressure.py), checked in NumPy from the positions after a solve to 1e-12; at
+    β = 0.5 it differs from Adami's extrapolation (β_w = 1) by far more than the solve's error."""
+    from scipy.spatial import cKDTree
+
+    from taichi_isph import kernels
+    from taichi_isph.particles import LIQUID, WALL
+
+    sim, _ = scenarios.sessile_drop(90.0, radius_dx=10, adhesion_ratio=beta, gravity=(0.0, -9.81))
+    for _ in range(5):
+        sim.step()
+    sim.pressure.tol = 1e-12
+    sim.pressure.solve(sim.dt, sim.n, sim.gravity)
+    st, prm = sim.state(), sim.params
+    share = min(beta, 1.0)
+    x, p, kind = st["x"], st["p"], st["kind"]
+    liq, walls = np.flatnonzero(kind == LIQUID), np.flatnonzero(kind == WALL)
+    tree = cKDTree(x[liq])
+    g = np.array([0.0, -9.81])
+    lhs, rhs, adami, scale = [], [], [], np.abs(p[liq]).max()
+    for w in walls:
+        f = liq[tree.query_ball_point(x[w], 2.0 * prm.h)]
+        if f.size == 0:
+            continue
+        r_wf = x[w] - x[f]
+        r = np.linalg.norm(r_wf, axis=1)
+        b = -2.0 * prm.mass / prm.rho0**2 * r * kernels.dw_dr_np(r, prm.h, 2) / (r**2 + 0.01 * prm.h**2)
+        hydro = np.sum(b * prm.rho0 * (r_wf @ g))
+        lhs.append(p[w] * b.sum())
+        rhs.append(share * np.sum(b * p[f]) + hydro)
+        adami.append(np.sum(b * p[f]) + hydro)
+    lhs, rhs, adami = map(np.asarray, (lhs, rhs, adami))
+    assert len(lhs) > 20
+    norm = np.abs(rhs).max()
+    assert np.abs(lhs - rhs).max() <= 1e-8 * norm
+    if beta < 1.0:
+        assert np.abs(lhs - adami).max() >= 0.1 * norm and scale > 0

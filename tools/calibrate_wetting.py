@@ -3,14 +3,17 @@
     python tools/calibrate_wetting.py [--only smooth-2d ...] [--jobs 2]
 
 Why (physics.md §11): Young's relation s_sl = s_ll (1 + cos θ)/2 (paper eq. 6) assumes that cohesion
-and adhesion scale alike with s. In ISPH the bulk pressure also acts between liquid and wall particles
-(extrapolated wall pressure), and that part does not scale with β: with eq. 6 a 30° wall reads ≈ 46°
-on one wall (docs/measurements.md, wetting note). As for σ, the map is *measured*, and on a geometry that no
-validation case uses: a 2D liquid bridge between two plates 30 dx apart (scenarios.plate_bridge,
-μ = 0.005 Pa s, 5 capillary times of R = gap/2, both menisci's arc-fit angle from
+and adhesion scale alike with s. The liquid's σ is lowered by the symmetric pressure gradient acting on its
+bulk pressure (σ_eff ≈ 0.5 σ_mean-field, calibrated), and the walls' pressure (pressure.py: the share β_w of
+the liquid's, plus the hydrostatic extrapolation) is only an approximation of that interaction, so eq. 6 is
+off by −5° at 30° to +35° at 150° (the map below; with the earlier wall pressure, which extrapolated the
+pairwise acceleration instead, a 30° wall read ≈ 46°). As for σ, the map is *measured*, and on a geometry
+that no validation case uses: a 2D liquid bridge between two plates 30 dx apart (scenarios.plate_bridge,
+μ = 0.02 Pa s, 10 capillary times of R = gap/2, both menisci's arc-fit angle from
 observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set for
-a validation angle. capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile
-drops of validation/contact_angle.py, the single-wall menisci of validation/capillary_rise.py then verify it.
+a validation angle (until 2026-12-18 μ = 0.005 Pa s for 5 t_cap, at which the hydrophobic bridges sloshed
+by ±8–24°). capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile drops of
+validation/contact_angle.py, the single-wall menisci of validation/capillary_rise.py then verify it.
 Each entry records its command.
 """
 
@@ -27,14 +30,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-BETAS = (1.2, 1.1, 1.05, 1.0, 0.93, 0.8, 0.6, 0.4, 0.25, 0.15, 0.08)
+BETAS = (0.95, 0.92, 0.89, 0.86, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.25, 0.2, 0.15)
 GAP_DX = 30
+MU = 0.02  # [Pa s]
+T_CAPS = 10.0
 # Only the engine default is calibrated: the paper's cosine profile runs with Young's eq. 6, as in the
 # paper (its measured θ(β), pinned, is kept in tools/wetting_cosine_2d.json for the record).
 SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0)]
 
 
-def equilibrium_angle(profile: str, beta: float, t_caps: float = 5.0, gap_dx: int = GAP_DX) -> dict:
+def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX) -> dict:
     from taichi_isph import observers, scenarios
     from taichi_isph import runtime as rt
     from taichi_isph.simulation import Observer
@@ -42,7 +47,7 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = 5.0, gap_dx: in
     rt.init("cpu", "f64", threads=1)
     young = math.degrees(math.acos(max(-1.0, min(1.0, 2 * beta - 1))))
     # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
-    sim, plates = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta)
+    sim, plates = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta, mu=MU)
     dx = sim.params.dx
     tc = scenarios.capillary_time(1000.0, 0.072, 0.5 * gap_dx * dx)
     hist = []
