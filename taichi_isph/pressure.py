@@ -60,7 +60,15 @@ def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dic
 
 @ti.data_oriented
 class PressureProjection:
-    def __init__(self, particles, neighbours, params):
+    WALL_SHARE_MIN = 0.01  # floor of β_w: a wall row scaled by 0 would be singular (β = 0: no adhesion)
+
+    def __init__(self, particles, neighbours, params, strengths=None):
+        """``strengths`` (capillary.PairStrengths) set the walls' share β_w = min(s_sl/s_ll, 1), at least
+        WALL_SHARE_MIN; 1 without them or without surface tension. A constant of the compiled kernels (a field
+        written here would split the Taichi SNode tree once more per Simulation)."""
+        s_ll, s_sl = (strengths.s_ll, strengths.s_sl) if strengths is not None else (0.0, 0.0)
+        beta = s_sl / s_ll if s_ll > 0.0 else 1.0
+        self.wall_share = min(max(beta, self.WALL_SHARE_MIN), 1.0)
         self.ps, self.nb = particles, neighbours
         self.dim = params.dim
         self.h = params.h
@@ -73,8 +81,6 @@ class PressureProjection:
         self.rho_ref, self.a_full = sums["rho_ref"], sums["a_full"]
         cap = particles.capacity
         self.solved = ti.field(ti.i32, cap)     # 1: p is a PPE unknown
-        self.wall_share = ti.field(float, ())   # β_w of the WALL rows (module docstring); set by set_wall_share
-        self.wall_share[None] = 1.0
         self.diag = ti.field(float, cap)        # D_i
         self.b = ti.field(float, cap)
         self.r = ti.field(float, cap)
@@ -96,17 +102,10 @@ class PressureProjection:
         self.serial_cg_entries = params.cg_serial_entries if runtime.on_cpu() else -1
         self.mg = AggregationMultigrid.build(self, params)  # None: Jacobi (see multigrid.py)
 
-    WALL_SHARE_MIN = 0.01  # floor of β_w: a wall row scaled by 0 would be singular (β = 0: no adhesion)
-
-    def set_wall_share(self, s_ll: float, s_sl: float) -> None:
-        """β_w = min(s_sl/s_ll, 1) from the pair strengths, at least WALL_SHARE_MIN (1 without surface tension)."""
-        beta = s_sl / s_ll if s_ll > 0.0 else 1.0
-        self.wall_share[None] = min(max(beta, self.WALL_SHARE_MIN), 1.0)
-
     @ti.func
     def share(self, k):
         """β_w for a WALL particle of kind k, 1 for the others: the scale of its unknown, p = β_w q."""
-        return ti.select(k == WALL, self.wall_share[None], 1.0)
+        return ti.select(k == WALL, self.wall_share, 1.0)
 
     # -- B_ij -------------------------------------------------------------------------------------
     @ti.func
@@ -152,7 +151,7 @@ class PressureProjection:
             if not solved:
                 self.ps.p[i] = 0.0
             elif kind[i] == WALL:
-                self.ps.p[i] /= self.wall_share[None]  # warm start: the unknown is q_w = p_w/β_w
+                self.ps.p[i] /= self.wall_share  # warm start: the unknown is q_w = p_w/β_w
         for i in range(n):
             diag, rhs = 0.0, 0.0
             if kind[i] == LIQUID:
@@ -356,7 +355,7 @@ class PressureProjection:
         """p_w = β_w q_w on the solved WALL rows (module docstring)."""
         for i in range(n):
             if self.solved[i] and self.ps.kind[i] == WALL:
-                self.ps.p[i] *= self.wall_share[None]
+                self.ps.p[i] *= self.wall_share
 
     def _solve(self, n: int) -> None:
         if self.nb.used <= self.serial_cg_entries:

@@ -79,8 +79,7 @@ class Simulation:
         self.capillary = capillary.PairwiseForce(self.particles, self.neighbours, profile, params.rc,
                                                  params.mass, self.strengths)
         self.viscosity = VISCOSITY_MODELS[params.viscosity](self.particles, self.neighbours, params)
-        self.pressure = PressureProjection(self.particles, self.neighbours, params)
-        self.pressure.set_wall_share(self.strengths.s_ll, self.strengths.s_sl)  # the walls' β_w (pressure.py)
+        self.pressure = PressureProjection(self.particles, self.neighbours, params, self.strengths)
         self.timestep = TimeStep(self.particles, params)
         self.bodies = bodies                               # free rigid grains (rigid.RigidBodies) or None
         if bodies is not None:

@@ -49,9 +49,10 @@ ASSUMPTIONS = [
     "not a measured FC-40 value): ≤ 45° so that a 1° error in θ moves h̄ by only tan θ · 1° = 1.0 %.",
     "Adhesion: the engine default wetting='calibrated', β from the θ(β) map measured on plate bridges 30 dx "
     "apart (tools/calibrate_wetting.py): the wall's single-wall angle, which theta_outer_meniscus checks. "
-    "The gap at ci (10 dx) is narrower than 2 r_c = 12 dx, so liquid in it feels both plates: with Young's "
-    "eq. 6 (`--set wetting=young`) the gap rose as if 30° (−0.4/+0.3/+1.6 %) while the outer menisci read "
-    "43–46° (measured 2026-12-13; docs/measurements.md, wetting note).",
+    "The gap at ci (10 dx) is narrower than 2 r_c = 12 dx, so liquid in it feels both plates. The plates "
+    "are fixed walls, whose pressure carries the adhesion's share β_w of the liquid's (taichi_isph/pressure.py; "
+    "until 2026-12-18 the extrapolated pairwise acceleration instead, which made the gap rise 1.2× what the "
+    "outer menisci imply: docs/measurements.md).",
     "Resolution: dx = w / gap_dx with gap_dx = 10 at ci, 20 at paper (the same particle count across "
     "every gap); smoke: gap_dx = 6 and a few steps (checks only that it runs).",
     "Plates: thickness = wall_layers(params) layers (≥ r_c and ≥ 2h, physics.md §3), bottom edge "
