@@ -62,11 +62,12 @@ def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dic
 class PressureProjection:
     WALL_SHARE_MIN = 0.01  # floor of β_w: a wall row scaled by 0 would be singular (β = 0: no adhesion)
 
-    def __init__(self, particles, neighbours, params, strengths=None):
+    def __init__(self, particles, neighbours, params, strengths=None, walls: bool = True):
         """``strengths`` (capillary.PairStrengths) set the walls' share β_w = min(s_sl/s_ll, 1), at least
-        WALL_SHARE_MIN; 1 without them or without surface tension. A constant of the compiled kernels (a field
-        written here would split the Taichi SNode tree once more per Simulation)."""
-        s_ll, s_sl = (strengths.s_ll, strengths.s_sl) if strengths is not None else (0.0, 0.0)
+        WALL_SHARE_MIN; 1 without them, without surface tension or without WALL particles (``walls``). A
+        constant of the compiled kernels (a field written here would split the Taichi SNode tree once more per
+        Simulation)."""
+        s_ll, s_sl = (strengths.s_ll, strengths.s_sl) if strengths is not None and walls else (0.0, 0.0)
         beta = s_sl / s_ll if s_ll > 0.0 else 1.0
         self.wall_share = min(max(beta, self.WALL_SHARE_MIN), 1.0)
         self.ps, self.nb = particles, neighbours
@@ -348,7 +349,8 @@ class PressureProjection:
         the CG with the aggregation multigrid's V-cycle where ``self.mg`` exists (multigrid.py), else Jacobi."""
         self._assemble(n, dt, gravity)
         self._solve(n)
-        self._wall_pressures(n)
+        if self.wall_share != 1.0:  # one launch fewer per step where it would change nothing
+            self._wall_pressures(n)
 
     @ti.kernel
     def _wall_pressures(self, n: ti.i32):

@@ -28,7 +28,8 @@ onset of a contact, which gives sub-stepping an O(ζ/N) error in e (measured, wo
 7 % at N = 20, 1.9 % at 50, 0.5 % at 200); a sub-step costs a few operations per grain pair.
 
 Wall-pressure term (pressure.py, Adami et al. 2012 eq. 27, physics.md §6): the grains' extrapolation
-ρ (g + a_pf − a_w)·(x_w − x_f) (BODY rows keep the pairwise term; fixed walls carry β_w p_f instead) can take the body particles' acceleration a_w, which the explicit
+ρ (g + a_pf − a_w)·(x_w − x_f) (BODY rows keep the pairwise term; fixed walls carry β_w p_f instead) can
+take the body particles' acceleration a_w, which the explicit
 (partitioned) coupling knows only from the previous step. Here a_w is the rigid acceleration from the liquid
 and gravity alone (the DEM impulse, a spike, is left out), low-passed over ``acceleration_filter`` steps
 (ā ← ā + (a − ā)/N, default N = 5), plus the centripetal term ω × (ω × r), times ``wall_acceleration``.

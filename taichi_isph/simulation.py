@@ -17,7 +17,7 @@ import taichi as ti
 from . import capillary, runtime
 from .neighbours import NeighbourList
 from .params import SimParams
-from .particles import BODY, KIND_NAMES, LIQUID, Particles
+from .particles import BODY, KIND_NAMES, LIQUID, WALL, Particles
 from .pressure import PressureProjection
 from .timestep import TimeStep
 from .viscosity import VISCOSITY_MODELS
@@ -79,7 +79,8 @@ class Simulation:
         self.capillary = capillary.PairwiseForce(self.particles, self.neighbours, profile, params.rc,
                                                  params.mass, self.strengths)
         self.viscosity = VISCOSITY_MODELS[params.viscosity](self.particles, self.neighbours, params)
-        self.pressure = PressureProjection(self.particles, self.neighbours, params, self.strengths)
+        self.pressure = PressureProjection(self.particles, self.neighbours, params, self.strengths,
+                                           walls=bool(np.any(kind == WALL)))
         self.timestep = TimeStep(self.particles, params)
         self.bodies = bodies                               # free rigid grains (rigid.RigidBodies) or None
         if bodies is not None:

@@ -70,7 +70,8 @@ ASSUMPTIONS = [
     "profile in 2D (tools/calibrate_wetting.py, taichi_isph/calibration.json), measured on a liquid bridge "
     "between two plates 30 dx apart; no sessile drop enters it, so these drops verify it. Young's eq. 6 "
     "(the paper's relation) sets walls that read within 5° of their θ up to 70° and 15–37° too high on "
-    "hydrophobic walls in this model (docs/measurements.md, the wall's share of the liquid pressure) and runs with `--set wetting=young`. The paper's cosine profile has no map (its contact line pins, "
+    "hydrophobic walls in this model (docs/measurements.md, the wall's share of the liquid pressure) and runs "
+    "with `--set wetting=young`. The paper's cosine profile has no map (its contact line pins, "
     "tools/wetting_cosine_2d.json) and runs with Young's eq. 6; 3D runs use eq. 6 too (no 3D map).",
     "Both pairwise profiles at ci and paper: the engine default 'smooth' (r_c = 6 dx, h = 2 dx) and "
     "the paper's 'cosine' (eq. 3; r_c = 4 dx, h = 1.5 dx), each with its own σ calibration; "
