@@ -46,6 +46,11 @@ from .multigrid import AggregationMultigrid
 from .particles import BODY, LIQUID, WALL
 
 
+def coefficients_np(r, h: float, dim: int, mass: float, rho0: float):
+    """B_ij = −2 m/ρ0² · r dW/dr/(r² + 0.01 h²) at distances r > 0 (NumPy; ``PressureProjection.coef_from``)."""
+    return -2.0 * mass / rho0**2 * r * kernels.dw_dr_np(r, h, dim) / (r**2 + 0.01 * h * h)
+
+
 def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dict[str, float]:
     """Full-support sums on the square/cubic lattice: ρ_ref = m Σ W and A_full = Σ_j B_ij."""
     n = int(np.ceil(2.0 * h / dx)) + 1
@@ -53,8 +58,7 @@ def lattice_sums(dim: int, dx: float, h: float, mass: float, rho0: float) -> dic
     pts = np.stack(np.meshgrid(*([g] * dim), indexing="ij"), axis=-1).reshape(-1, dim)
     r = np.linalg.norm(pts, axis=1)
     rho_ref = mass * kernels.w_np(r, h, dim).sum()
-    rr = r[r > 0]
-    b = -2.0 * mass / rho0**2 * rr * kernels.dw_dr_np(rr, h, dim) / (rr**2 + 0.01 * h * h)
+    b = coefficients_np(r[r > 0], h, dim, mass, rho0)
     return {"rho_ref": float(rho_ref), "a_full": float(b.sum())}
 
 

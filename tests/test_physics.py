@@ -135,15 +135,14 @@ def test_sessile_contact_line_moves(ti_cpu):
 
 
 @pytest.mark.parametrize("dt_safety", [1.0, 0.75])
-@pytest.mark.parametrize("theta", [None, 150.0])
-def test_nonwetting_tall_bridge_is_stable(ti_cpu, dt_safety, theta):
+@pytest.mark.parametrize(("theta", "beta"), [(90.0, 0.097), (150.0, None)])
+def test_nonwetting_tall_bridge_is_stable(ti_cpu, dt_safety, theta, beta):
     """The fixed instability (docs/measurements.md): a 2D bridge 45 dx tall (110 dx long) between plates of
     β = 0.097 (the map's 150° until 2026-12-18; ≈ 175° with the walls' pressure share) and of the current map's
     150°. At density_relax 0.05 the default step collapsed at step 62 (|u|max 400 m/s) and 0.75 of it, the
     workaround the blow-up message names, ran; at 0.15 both run 150 steps with the liquid's speed bounded
     (|u|max ≈ 1 m/s from the initial rectangle's relaxation)."""
-    kw = dict(adhesion_ratio=0.097) if theta is None else {}
-    sim, _ = scenarios.plate_bridge(theta or 90, gap_dx=45, dt_safety=dt_safety, **kw)
+    sim, _ = scenarios.plate_bridge(theta, gap_dx=45, dt_safety=dt_safety, adhesion_ratio=beta)
     sim.run(1.0, max_steps=150, progress=False)
     print(f"|u|max = {sim.timestep.vmax:.3f} m/s, CG {sim.pressure.iterations}, Δt limit {sim.timestep.binding}")
     assert sim.steps == 150

@@ -84,8 +84,8 @@ def test_wall_pressure_carries_the_adhesion_share(ti_cpu, beta):
     β = 0.5 it differs from Adami's extrapolation (β_w = 1) by far more than the solve's error."""
     from scipy.spatial import cKDTree
 
-    from taichi_isph import kernels
     from taichi_isph.particles import LIQUID, WALL
+    from taichi_isph.pressure import coefficients_np
 
     sim, _ = scenarios.sessile_drop(90.0, radius_dx=10, adhesion_ratio=beta, gravity=(0.0, -9.81))
     for _ in range(5):
@@ -97,7 +97,7 @@ def test_wall_pressure_carries_the_adhesion_share(ti_cpu, beta):
     x, p, kind = st["x"], st["p"], st["kind"]
     liq, walls = np.flatnonzero(kind == LIQUID), np.flatnonzero(kind == WALL)
     tree = cKDTree(x[liq])
-    g = np.array([0.0, -9.81])
+    g = np.asarray(prm.gravity)
     lhs, rhs, adami, scale = [], [], [], np.abs(p[liq]).max()
     for w in walls:
         f = liq[tree.query_ball_point(x[w], 2.0 * prm.h)]
@@ -105,7 +105,7 @@ def test_wall_pressure_carries_the_adhesion_share(ti_cpu, beta):
             continue
         r_wf = x[w] - x[f]
         r = np.linalg.norm(r_wf, axis=1)
-        b = -2.0 * prm.mass / prm.rho0**2 * r * kernels.dw_dr_np(r, prm.h, 2) / (r**2 + 0.01 * prm.h**2)
+        b = coefficients_np(r, prm.h, prm.dim, prm.mass, prm.rho0)
         hydro = np.sum(b * prm.rho0 * (r_wf @ g))
         lhs.append(p[w] * b.sum())
         rhs.append(share * np.sum(b * p[f]) + hydro)
