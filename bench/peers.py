@@ -301,10 +301,14 @@ def pysph_available() -> str | None:
 
 
 def pysph_worker(scheme: str, dx: float, dt: float, tf: float) -> int:
-    from pysph.examples.dam_break_2d import DamBreak2D
+    import pysph.examples.dam_break_2d as example
 
+    # the example gives its particles the module's h and m, set for its default dx = 0.03 even under --dx (PySPH
+    # 1.0b2): at our dx they started 1.44× too dense and IISPH diverged in its first step. Set them for dx.
+    example.h = example.hdx * dx
+    example.m = dx**2 * example.ro
     out = tempfile.mkdtemp(prefix=f"pysph-{scheme}-")
-    app = DamBreak2D()
+    app = example.DamBreak2D()
     t0 = time.perf_counter()
     # setup() generates and compiles (Cython, cached in ~/.pysph) the step: excluded from the timing
     app.setup(["--scheme", scheme, "--openmp", "--dx", str(dx), "--timestep", str(dt), "--no-adaptive-timestep",
