@@ -78,7 +78,9 @@ ASSUMPTIONS = [
     "~1 % means the run had not settled.",
     "Time step: the engine's limits at dt_safety = 1 (the capillary limit binds). Larger steps "
     "(2×, 4×) were tried in a prototype and raised the spurious velocity 40–100×, which shook the "
-    "contact lines loose; rejected.",
+    "contact lines loose; rejected. Smaller ones were measured at w = 1.00 mm (2026-12-18): h̄ is "
+    "+1.6 % higher at dt_safety 0.5 and +1.8 % at 0.25, so the default step's Δt error is ≈ 1.7 % of h̄. "
+    "It is kept for the CPU budget (docs/measurements.md, 'Why the rise still over-rises').",
     "Profiles: the default smooth well at ci (3 runs, to fit the CPU budget); the paper's cosine "
     "profile beside it at the paper tier (6 runs).",
 ]
