@@ -313,6 +313,8 @@ def run_size(args, dim: int, target: float, deadline: float) -> dict:
     row["matvec_copy_s"] = copy_time(half)
     row["copy_bandwidth_gbs"] = 2 * half / row["matvec_copy_s"] / 1e9
     row["matvec_over_copy_bandwidth"] = row["matvec_bandwidth_gbs"] / row["copy_bandwidth_gbs"]
+    if "serial_matvec_s" in row:  # both single-threaded: the serial solve's product against np.copyto
+        row["serial_matvec_over_copy_bandwidth"] = row["serial_matvec_bandwidth_gbs"] / row["copy_bandwidth_gbs"]
     # below ~100 MB the copy runs from the last-level cache: also against a DRAM-sized copy (256 MB)
     big = 256 * 2**20
     row["dram_copy_bandwidth_gbs"] = 2 * big / copy_time(big, repeats=3) / 1e9
@@ -356,8 +358,20 @@ def matvec_time(sim, n: int, args, seconds: float = 0.5) -> dict:
             pr._cg_matvec(n, 0.0)
         ti.sync()
         best = min(best, (time.perf_counter() - t0) / reps)
-    return {"matvec_s": best, "matvec_bytes": nbytes, "matvec_bandwidth_gbs": nbytes / best / 1e9,
-            "matvec_reps": reps}
+    out = {"matvec_s": best, "matvec_bytes": nbytes, "matvec_bandwidth_gbs": nbytes / best / 1e9,
+           "matvec_reps": reps}
+    if pr.method == "serial":
+        # this size solves in one serial task (_cg_serial): its products, timed the same way inside one task
+        srep = max(10, min(2000, int(seconds / max(best, 1e-9))))
+        pr._cg_matvec_serial(n, 0.0, 1)
+        sbest = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            pr._cg_matvec_serial(n, 0.0, srep)
+            ti.sync()
+            sbest = min(sbest, (time.perf_counter() - t0) / srep)
+        out.update(serial_matvec_s=sbest, serial_matvec_bandwidth_gbs=nbytes / sbest / 1e9, serial_matvec_reps=srep)
+    return out
 
 
 # --------------------------------------------------------------------------------------------------
@@ -426,6 +440,7 @@ COLUMNS = [  # header, key, format
     ("step/copy", "step_over_copy", "{:>9.1f}"), ("mv ms", "matvec_s", "{:>8.3f}"),
     ("mv GB/s", "matvec_bandwidth_gbs", "{:>7.2f}"), ("copy GB/s", "copy_bandwidth_gbs", "{:>9.2f}"),
     ("mv/copy", "matvec_over_copy_bandwidth", "{:>7.2f}"), ("mv/dram", "matvec_over_dram_copy_bandwidth", "{:>7.2f}"),
+    ("smv/copy", "serial_matvec_over_copy_bandwidth", "{:>8.2f}"),
 ]
 
 
@@ -454,6 +469,8 @@ def format_row(r: dict) -> str:
         width = max(len(head), len(fmt.format(0) if "d" in fmt else fmt.format(0.0)))
         if key is None:
             val = case
+        elif key not in r:  # e.g. the serial solve's product where the solve is parallel
+            val = "–"
         elif key == "state_bytes":
             val = fmt.format(r[key] / 1e6)
         elif key in ("copy_s", "matvec_s"):
@@ -542,7 +559,9 @@ def main(argv=None) -> int:
     print(f"# total {time.perf_counter() - begin:.0f} s; step/copy = ms/step / (np.copyto of N x B/part "
           f"bytes, best of 5); mv = one CG matvec (_cg_matvec, compulsory bytes / best time); mv/copy = its "
           f"bandwidth / np.copyto's moving as many bytes (single-threaded), same run; mv/dram = the same against "
-          f"a 256 MB copy (DRAM); JSON: {args.json}")
+          f"a 256 MB copy (DRAM); smv/copy = the serial solve's product (_cg_matvec_serial: the products as _cg_serial "
+          f"runs them, in one task, no launch each) against the same copy, where this size solves serially; "
+          f"JSON: {args.json}")
     if fit:
         print(f"# 3D cost per step ∝ N^{fit['exponent']:.3f} (least squares over N = "
               f"{', '.join(f'{v:,d}' for v in fit['sizes'])}); per CG iteration ∝ N^"

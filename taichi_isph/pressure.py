@@ -282,6 +282,21 @@ class PressureProjection:
         return dq
 
     @ti.kernel
+    def _cg_matvec_serial(self, n: ti.i32, beta: float, reps: ti.i32) -> float:
+        """``reps`` of the products of :meth:`_cg_serial` (d ← z + β d, then q = A d) in one serial task, as the
+        serial solve runs them: without a launch or a thread-pool dispatch each (bench/engine.py, small systems)."""
+        dq = 0.0
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            for _rep in range(reps):
+                for i in range(n):
+                    self._direction_row(i, beta)
+                dq = 0.0
+                for i in range(n):
+                    dq += self._product_row(i)
+        return dq
+
+    @ti.kernel
     def _cg_iteration(self, n: ti.i32, beta: float, rz: float, mg: ti.template()) -> ti.types.vector(3, float):
         """One PCG iteration in one launch (a launch costs ≈ 0.25 ms on this VM; the separate kernels took two
         per iteration with Jacobi, five with the multigrid): d ← z + β d, q = A d, α = rz/(d·q), p += α d,

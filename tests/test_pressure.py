@@ -47,6 +47,24 @@ def test_serial_solve_equals_the_parallel_one(ti_cpu):
     assert np.abs(p_s - p_p).max() <= 1e-8 * np.abs(p_p).max()
 
 
+def test_serial_matvec_is_the_parallel_one(ti_cpu):
+    """The benchmark's serial product (_cg_matvec_serial, the products as the serial solve runs them) computes
+    the same d and q = A d as the parallel _cg_matvec: one repetition gives the same d·q; with β = 0 every
+    repetition recomputes the same d = z, so ten give it again."""
+    sim, _ = scenarios.sessile_drop(60.0, radius_dx=12)
+    for _ in range(3):
+        sim.step()
+    n, pr = sim.n, sim.pressure
+    dq_parallel = pr._cg_matvec(n, 0.0)
+    q_parallel = pr.q.to_numpy()[:n]
+    assert dq_parallel > 0.0
+    for reps in (1, 10):
+        pr.q.fill(0.0)
+        dq = pr._cg_matvec_serial(n, 0.0, reps)
+        assert dq == pytest.approx(dq_parallel, rel=1e-12)
+        assert np.abs(pr.q.to_numpy()[:n] - q_parallel).max() <= 1e-12 * np.abs(q_parallel).max()
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_default_solver_tolerance_bounds_the_pressure_error(ti_cpu, dim):
     """cg_tol (default 1e-4, relative residual) against a solve to 1e-10 from the same warm start, after 30
