@@ -94,31 +94,41 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
     assert len(crossings) >= 2
 
 
-@pytest.mark.xfail(strict=True, reason="measured 23.6° ± 0.1° (2026-12-18, the walls' pressure share and its map, "
-                   "β = 0.913), tolerance 30 ± 5°: the drop overshoots and its line stays there; at the map's μ = 0.02 "
-                   "Pa s the same drop spreads monotonically to 30.5° at 10 t_cap, and the ci contact-angle case "
-                   "(R0 = 20 dx, μ = 0.02) passes at 31.6° from the half-disc and 28.6° from the cap")
-def test_sessile_drop_spreads_to_30_degrees(ti_cpu):
-    """A half-disc (R = 32 dx) on a wall of θ0 = 30° spreads: circle-fit angle within 5°. The wall's β comes
-    from the engine's measured θ(β) map (wetting='calibrated', measured on plate bridges, not on drops).
+_SESSILE_LOW_MU_XFAIL = pytest.mark.xfail(
+    strict=True, reason="measured 23.6° ± 0.1° (2026-12-18, the walls' pressure share and its map, β = 0.913), "
+    "tolerance 30 ± 5°: at μ = 0.005 Pa s the drop overshoots and its line stays there (the [0.02] case of the same "
+    "drop spreads monotonically; the ci contact-angle case, R0 = 20 dx, μ = 0.02, passes at 31.6° from the "
+    "half-disc and 28.6° from the cap)")
 
-    μ = 0.005 Pa s so that the drop settles; the angle is the mean over the last quarter of 6 t_cap. The drop's
-    angle depends on its size where it is only a few r_c tall. With the earlier wall pressure (the extrapolated
-    pairwise acceleration) and its map: 35.0° at R = 20 dx (12 dx = 2 r_c tall; 10 t_cap), 33.7° at R = 32 dx
-    (19 dx tall), 29.7° on the calibration's bridges (30 dx tall); measured 2026-12-14, 34.4° on 2026-12-18.
-    With the walls' pressure share (2026-12-18): 23.6° here (docs/measurements.md)."""
+
+@pytest.mark.parametrize("mu, t_caps", [pytest.param(0.005, 6.0, marks=_SESSILE_LOW_MU_XFAIL), (0.02, 10.0)],
+                         ids=["0.005", "0.02"])
+def test_sessile_drop_spreads_to_30_degrees(ti_cpu, mu, t_caps):
+    """A half-disc (R = 32 dx) on a wall of θ0 = 30° spreads: circle-fit angle within 5° (the mean over the last
+    quarter of the run). The wall's β comes from the engine's measured θ(β) map (wetting='calibrated', measured
+    on plate bridges at μ = 0.02 Pa s, not on drops).
+
+    Two viscosities. μ = 0.005 Pa s, run for 6 t_cap, is the test's first choice (2026-12-13). μ = 0.02 Pa s, run
+    for 10 t_cap, is the map's viscosity and run time; it was added on 2026-12-18, after the wall share made the
+    less viscous drop overshoot. Both are kept, so the pair shows how far the resting angle depends on how the line
+    got there.
+
+    History at μ = 0.005: with the earlier wall pressure (the extrapolated pairwise acceleration) and its map, 35.0°
+    at R = 20 dx (12 dx = 2 r_c tall; 10 t_cap), 33.7° at R = 32 dx (19 dx tall), 29.7° on the calibration's
+    bridges (30 dx tall); measured 2026-12-14, 34.4° on 2026-12-18. With the walls' pressure share (2026-12-18):
+    23.6° at μ = 0.005; at μ = 0.02, 30.5° at 10 t_cap (docs/measurements.md)."""
     R = 32
-    sim, level = scenarios.sessile_drop(30.0, radius_dx=R, start_theta_deg=90.0, mu=0.005)
+    sim, level = scenarios.sessile_drop(30.0, radius_dx=R, start_theta_deg=90.0, mu=mu)
     dx = sim.params.dx
     tc = scenarios.capillary_time(RHO, SIGMA, R * dx)
     hist = []
-    sim.run(6 * tc, [Observer(0.25 * tc, lambda s: hist.append(
+    sim.run(t_caps * tc, [Observer(0.25 * tc, lambda s: hist.append(
         (s.t, observers.contact_angle_circle(s.liquid_positions(), level, dx),
          observers.contact_angle_cap(s.liquid_positions(), level, dx)["base_half_width"])))], progress=False)
     h = np.array(hist)
     last = h[h[:, 0] >= 0.75 * h[-1, 0]]
     theta = last[:, 1].mean()
-    print(f"θ_fit = {theta:.2f}° ± {last[:, 1].std():.2f}°, "
+    print(f"μ = {mu} Pa s: θ_fit = {theta:.2f}° ± {last[:, 1].std():.2f}°, "
           f"base half-width {h[0, 2] / dx:.1f} → {h[-1, 2] / dx:.1f} dx")
     assert abs(theta - 30.0) <= 5.0
 
