@@ -75,7 +75,9 @@ ASSUMPTIONS = [
     "was flat to 0.1 % from 0.09 s on; underdamped at the wider gaps, amplitude decay ≥ 6ν/w²) and "
     "the CPU budget, never from the result; the flatness is reported as rise_drift = (mean of the "
     "last 12.5 % − mean of the 12.5 % before) / h̄, and rise_std over the last 25 %. A drift above "
-    "~1 % means the run had not settled.",
+    "~1 % means the run had not settled. At the paper tier the 0.50 and 0.75 mm runs had not (drift "
+    "+3.3 / +1.6 % on 2026-12-18): the contact lines move more slowly at the finer spacing, which the "
+    "linearised rise does not contain (docs/measurements.md).",
     "Time step: the engine's limits at dt_safety = 1 (the capillary limit binds). Larger steps "
     "(2×, 4×) were tried in a prototype and raised the spurious velocity 40–100×, which shook the "
     "contact lines loose; rejected. Smaller ones were measured at w = 1.00 mm (2026-12-18): h̄ is "
