@@ -75,9 +75,11 @@ ASSUMPTIONS = [
     "was flat to 0.1 % from 0.09 s on; underdamped at the wider gaps, amplitude decay ≥ 6ν/w²) and "
     "the CPU budget, never from the result; the flatness is reported as rise_drift = (mean of the "
     "last 12.5 % − mean of the 12.5 % before) / h̄, and rise_std over the last 25 %. A drift above "
-    "~1 % means the run had not settled. At the paper tier the 0.50 and 0.75 mm runs had not (drift "
-    "+3.3 / +1.6 % on 2026-12-18): the contact lines move more slowly at the finer spacing, which the "
-    "linearised rise does not contain (docs/measurements.md).",
+    "~1 % means the run had not settled. At the paper tier the 0.50 and 0.75 mm runs had not in 1.25× "
+    "the ci time (drift +3.3 / +1.6 % on 2026-12-18): the contact lines move more slowly at the finer "
+    "spacing, which the linearised rise does not contain (docs/measurements.md). So the paper tier runs "
+    "on past that time, in quarters of it, until |rise_drift| <= settle_drift = 0.5 % or 5× the ci time "
+    "(t_max); a flatness criterion, not the result's error.",
     "Time step: the engine's limits at dt_safety = 1 (the capillary limit binds). Larger steps "
     "(2×, 4×) were tried in a prototype and raised the spurious velocity 40–100×, which shook the "
     "contact lines loose; rejected. Smaller ones were measured at w = 1.00 mm (2026-12-18): h̄ is "
@@ -103,7 +105,10 @@ class Params:
     depth_dx: int = 14  # initial liquid depth above the floor, in dx
     plate_bottom_dx: int = 6  # plate bottom edge above the floor, in dx
     plate_layers: int = 0  # plate thickness in particle layers (0: wall_layers(params))
-    t_end: float = 0.1  # simulated time [s]
+    t_end: float = 0.1  # simulated time [s]; with t_max, the shortest run
+    t_max: float = 0.0  # > t_end: go on past t_end in chunks of t_end/4 until |rise_drift| <= settle_drift or
+    #                     t_max [s] (0: stop at t_end)
+    settle_drift: float = 0.005  # the flatness that ends a run with t_max (a fraction of the analytical h̄)
     max_steps: int = 0  # stop after this many steps (0: no limit; smoke only)
     samples: int = 200  # h(t) samples over the run
     average_fraction: float = 0.25  # heights averaged over this last fraction of the run
@@ -121,6 +126,8 @@ class Params:
             ("depth_dx", self.depth_dx > self.plate_bottom_dx, "depth_dx > plate_bottom_dx"),
             ("plate_bottom_dx", self.plate_bottom_dx >= 1, "plate_bottom_dx >= 1"),
             ("t_end", self.t_end > 0, "t_end > 0 s"),
+            ("t_max", self.t_max == 0 or self.t_max >= self.t_end, "0 (off) or t_max >= t_end"),
+            ("settle_drift", 0 < self.settle_drift < 1, "0 < settle_drift < 1"),
             ("samples", self.samples >= 4, "samples >= 4"),
             ("average_fraction", 0 < self.average_fraction <= 1, "0 < average_fraction <= 1"),
             ("rho", self.rho > 0, "rho > 0"),
@@ -154,7 +161,8 @@ VARIANTS = {
     "smoke": [{"label": "smooth", "profile": "smooth"}, {"label": "cosine", "profile": "cosine"}],
     "ci": [{"label": _label(w), "width": w, "t_end": _CI_T_END[w]} for w in _WIDTHS],
     "paper": [
-        {"label": _label(w, prof), "width": w, "profile": prof, "t_end": 1.25 * _CI_T_END[w]}
+        {"label": _label(w, prof), "width": w, "profile": prof, "t_end": 1.25 * _CI_T_END[w],
+         "t_max": 5.0 * _CI_T_END[w]}
         for prof in ("smooth", "cosine")
         for w in _WIDTHS
     ],
@@ -364,7 +372,13 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         series["umax"].append(s.timestep.vmax)
 
     every = params.t_end / params.samples
-    sim.run(params.t_end, [Observer(every, sample)], max_steps=params.max_steps or None, progress=False)
+    observer = Observer(every, sample)
+    sim.run(params.t_end, [observer], max_steps=params.max_steps or None, progress=False)
+    # with t_max (the paper tier): on until the rise is flat, judged by the same drift that is reported
+    while sim.t < params.t_max and not abs(cm.window_drift(series["h_mean"], params.average_fraction)) <= (
+            params.settle_drift * h_ref):
+        sim.run(min(sim.t + 0.25 * params.t_end, params.t_max), [observer], max_steps=params.max_steps or None,
+                progress=False)
     if series["t"][-1] < sim.t:  # the end state is always sampled
         sample(sim)
     x_final = sim.liquid_positions()
