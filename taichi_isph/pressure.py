@@ -251,6 +251,17 @@ class PressureProjection:
         return dq
 
     @ti.func
+    def _direction_and_product(self, n, beta):
+        """d ← z + β d over the rows, then q = A d; returns d·q. Called at a kernel's top level its two loops are
+        parallel; inside a serial task (``_cg_serial``, ``_cg_matvec_serial``) they are serial."""
+        for i in range(n):
+            self._direction_row(i, beta)
+        dq = 0.0
+        for i in range(n):
+            dq += self._product_row(i)
+        return dq
+
+    @ti.func
     def _update_row(self, i, alpha):
         """p_i += α d_i, r_i −= α q_i, z_i = r_i/D_i; returns (r_i z_i, r_i²) (0 on an unsolved row)."""
         rz, rr = 0.0, 0.0
@@ -274,12 +285,7 @@ class PressureProjection:
     def _cg_matvec(self, n: ti.i32, beta: float) -> float:
         """d ← z + β d, then q = A d; returns d·q: the first half of ``_cg_iteration`` alone, whose memory
         bandwidth bench/engine.py measures."""
-        for i in range(n):
-            self._direction_row(i, beta)
-        dq = 0.0
-        for i in range(n):
-            dq += self._product_row(i)
-        return dq
+        return self._direction_and_product(n, beta)
 
     @ti.kernel
     def _cg_matvec_serial(self, n: ti.i32, beta: float, reps: ti.i32) -> float:
@@ -289,11 +295,7 @@ class PressureProjection:
         ti.loop_config(serialize=True)
         for _ in range(1):
             for _rep in range(reps):
-                for i in range(n):
-                    self._direction_row(i, beta)
-                dq = 0.0
-                for i in range(n):
-                    dq += self._product_row(i)
+                dq = self._direction_and_product(n, beta)
         return dq
 
     @ti.kernel
@@ -302,11 +304,7 @@ class PressureProjection:
         per iteration with Jacobi, five with the multigrid): d ← z + β d, q = A d, α = rz/(d·q), p += α d,
         r −= α q, z = M⁻¹ r (Jacobi, or the multigrid V-cycle where ``mg``: ``mg.in_one_task(n)``); returns
         (d·q, r·z, r·r). A breakdown (d·q ≤ 0) leaves p and r as they were (α = 0)."""
-        for i in range(n):
-            self._direction_row(i, beta)
-        dq = 0.0
-        for i in range(n):
-            dq += self._product_row(i)
+        dq = self._direction_and_product(n, beta)
         alpha = 0.0
         if dq > 0.0:
             alpha = rz / dq
@@ -335,11 +333,7 @@ class PressureProjection:
             bnorm = ti.max(ti.sqrt(bb), 1e-30)
             beta = 0.0
             while it < max_iter:
-                for i in range(n):
-                    self._direction_row(i, beta)
-                dq = 0.0
-                for i in range(n):
-                    dq += self._product_row(i)
+                dq = self._direction_and_product(n, beta)
                 if dq <= 0.0:
                     break
                 alpha = rz / dq
