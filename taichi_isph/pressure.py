@@ -28,6 +28,17 @@ the liquid's *local* one (docs/measurements.md, "The wall's share of the liquid 
 surface tension) it is Adami's extrapolation. The unknown of a wall row is q_w = p_w/β_w and the row is
 multiplied by β_w: off-diagonals −β_w B_wf both ways, so A stays symmetric, and positive definite for
 β_w ≤ 1 (each liquid–wall pair adds B_wf (p_f − β_w q_w)² + β_w (1 − β_w) B_wf q_w² to the energy form).
+With ``SimParams.wall_pressure = "local"`` a WALL particle has no row and no pressure of its own: in each
+liquid–wall pair it takes the liquid particle's,
+
+    p_w^(i) = β_w p_i + ρ (g − a_w)·(x_w − x_i),
+
+so the liquid row i gains β_w Σ_w B_iw on nothing but its diagonal (D_i − β_w Σ_w B_iw, still ≥ Σ_f B_if for
+β_w ≤ 1) and its right-hand side, and the gradient uses the same p_w^(i). A flat wall then pushes every liquid
+particle along its normal only. The solved share above varies along the wall across a contact line (it falls
+with the liquid's pressure where the wall's liquid neighbours thin out), and that variation pushes the liquid
+along the wall: +0.36 σ cos θ0 per face up the plates of the capillary rise (tools/wall_forces.py,
+docs/measurements.md, "A tangential line force at the contact line").
 Rigid grains (BODY) keep Adami's form with the liquid's pairwise acceleration added instead (physics.md
 §10), p_w = Σ_f B_wf [p_f + ρ (g + a_f^pf − a_w)·(x_w − x_f)] / Σ_f B_wf: on their lattice-cut shells the
 wall's share alone let 349–412 liquid particles into the 3D grains of the drainage case. Wall particles as
@@ -74,6 +85,7 @@ class PressureProjection:
         s_ll, s_sl = (strengths.s_ll, strengths.s_sl) if strengths is not None and walls else (0.0, 0.0)
         beta = s_sl / s_ll if s_ll > 0.0 else 1.0
         self.wall_share = min(max(beta, self.WALL_SHARE_MIN), 1.0)
+        self.local_walls = params.wall_pressure == "local"  # a constant of the compiled kernels
         self.ps, self.nb = particles, neighbours
         self.dim = params.dim
         self.h = params.h
@@ -147,7 +159,7 @@ class PressureProjection:
         self._density(n)
         for i in range(n):
             solved = 1 if kind[i] == LIQUID else 0
-            if kind[i] != LIQUID:
+            if kind[i] != LIQUID and not (ti.static(self.local_walls) and kind[i] == WALL):  # local: no wall rows
                 k0, k1 = nb.row(i)
                 for k in range(k0, k1):
                     if kind[nb.nbr[k]] == LIQUID:
@@ -161,6 +173,7 @@ class PressureProjection:
             diag, rhs = 0.0, 0.0
             if kind[i] == LIQUID:
                 div = 0.0
+                wall_b = 0.0
                 k0, k1 = nb.row(i)
                 for k in range(k0, k1):
                     j = nb.nbr[k]
@@ -171,10 +184,16 @@ class PressureProjection:
                     bij = self.coef_from(r2, dw)
                     if ti.static(self.stored):
                         self.B[k] = bij * self.share(kind[j])
+                    if ti.static(self.local_walls):
+                        if kind[j] == WALL:  # −B_ij p_w^(i) of the row: β_w B_ij p_i to the diagonal, the rest to b
+                            if ti.static(self.stored):
+                                self.B[k] = 0.0
+                            wall_b += bij
+                            rhs -= bij * self.rho0 * (g[None] - self.ps.a_w[j]).dot(r_ij)
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
-                rhs = -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
-                diag = ti.max(diag, self.a_full)
+                rhs += -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
+                diag = ti.max(diag, self.a_full) - self.wall_share * wall_b
             elif self.solved[i]:
                 share = self.share(kind[i])
                 k0, k1 = nb.row(i)
@@ -362,7 +381,7 @@ class PressureProjection:
         the CG with the aggregation multigrid's V-cycle where ``self.mg`` exists (multigrid.py), else Jacobi."""
         self._assemble(n, dt, gravity)
         self._solve(n)
-        if self.wall_share != 1.0:  # one launch fewer per step where it would change nothing
+        if self.wall_share != 1.0 and not self.local_walls:  # one launch fewer per step where it would change nothing
             self._wall_pressures(n)
 
     @ti.kernel
@@ -403,8 +422,9 @@ class PressureProjection:
 
     # -- walls and gradient -----------------------------------------------------------------------
     @ti.kernel
-    def correct(self, n: ti.i32, dt: float):
-        """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles; for BODY particles the same
+    def correct(self, n: ti.i32, dt: float, g: ti.template()):
+        """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles (g: the gravity field, for the local wall
+        pressure); for BODY particles the same
         acceleration from liquid neighbours only is stored in ``a_body`` (velocity untouched)."""
         x, kind, p = ti.static(self.ps.x, self.ps.kind, self.ps.p)
         nb = self.nb
@@ -416,7 +436,11 @@ class PressureProjection:
                 for k in range(k0, k1):
                     j = nb.nbr[k]
                     r_ij = nb.disp(x[i], x[j])
-                    acc -= c * (p[i] + p[j]) * kernels.dw_dr_over_r(r_ij.norm(), self.h, self.a_d) * r_ij
+                    pj = p[j]
+                    if ti.static(self.local_walls):
+                        if kind[j] == WALL:  # p_w^(i) = β_w p_i + ρ (g − a_w)·(x_w − x_i)
+                            pj = self.wall_share * p[i] - self.rho0 * (g[None] - self.ps.a_w[j]).dot(r_ij)
+                    acc -= c * (p[i] + pj) * kernels.dw_dr_over_r(r_ij.norm(), self.h, self.a_d) * r_ij
                 self.ps.v[i] += dt * acc
             elif kind[i] == BODY:
                 acc = ti.Vector.zero(float, self.dim)

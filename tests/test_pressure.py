@@ -134,3 +134,48 @@ def test_wall_pressure_carries_the_adhesion_share(ti_cpu, beta):
     assert np.abs(lhs - rhs).max() <= 1e-8 * norm
     if beta < 1.0:
         assert np.abs(lhs - adami).max() >= 0.1 * norm and scale > 0
+
+
+def _wall_pressure_force_x(sim, beta):
+    """Σ over the liquid right of the drop's axis of the x-force of the WALL particles' pressure pairs [N/m]
+    (the symmetric gradient with the wall pressure the run uses), and the same sum's scale σ."""
+    from scipy.spatial import cKDTree
+
+    from taichi_isph import kernels
+    from taichi_isph.particles import LIQUID, WALL
+
+    st, prm = sim.state(), sim.params
+    x, p, kind = st["x"], st["p"], st["kind"]
+    liq, walls = np.flatnonzero(kind == LIQUID), np.flatnonzero(kind == WALL)
+    axis = x[liq, 0].mean()
+    c = prm.mass * prm.mass / prm.rho0**2
+    g = np.asarray(prm.gravity)
+    fx = 0.0
+    for li, js in enumerate(cKDTree(x[liq]).query_ball_tree(cKDTree(x[walls]), 2.0 * prm.h)):
+        i = liq[li]
+        if not js or x[i, 0] < axis:
+            continue
+        j = walls[np.asarray(js)]
+        r = x[i] - x[j]
+        pj = sim.pressure.wall_share * p[i] - prm.rho0 * (r @ g) if prm.wall_pressure == "local" else p[j]
+        grad = kernels.grad_w_np(r, prm.h, prm.dim)
+        fx += float(np.sum(-c * (p[i] + pj) * grad[:, 0]))
+    return fx
+
+
+def test_local_wall_pressure_pushes_only_along_the_normal(ti_cpu):
+    """The contact line's tangential line force (pressure.py; docs/measurements.md). On a flat wall, the solved
+    wall pressure falls across the contact line of a spreading drop with the liquid pressure of its neighbours,
+    and so pushes the liquid along the wall: the x-force of the wall's pressure pairs on the drop's right half is
+    a sizeable fraction of σ. With wall_pressure='local' each pair takes the liquid particle's own pressure, so
+    the wall only pushes along its normal: what is left is the lattice's corrugation, ≤ 2 % of σ."""
+    forces = {}
+    for mode in ("solved", "local"):
+        sim, _ = scenarios.sessile_drop(30.0, radius_dx=12, adhesion_ratio=0.913, wall_pressure=mode, mu=0.02)
+        for _ in range(150):
+            sim.step()
+        forces[mode] = _wall_pressure_force_x(sim, 0.913) / sim.params.sigma
+    print(f"wall pressure's x-force on the right half [σ]: solved {forces['solved']:+.4f}, "
+          f"local {forces['local']:+.4f}")
+    assert abs(forces["local"]) <= 0.02
+    assert abs(forces["solved"]) >= 5.0 * abs(forces["local"])
