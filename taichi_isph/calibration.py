@@ -84,10 +84,12 @@ def load_table(path: Path = TABLE) -> dict[tuple[str, int, float, float], float]
     return {(r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3)): r["kappa"] for r in rows}
 
 
-def load_wetting(path: Path = TABLE) -> dict[tuple[str, int, float, float], list[tuple[float, float]]]:
-    """Measured (β, θ) points per (profile, dim, r_c/dx, h/dx) from tools/calibrate_wetting.py."""
+def load_wetting(path: Path = TABLE) -> dict[tuple[str, int, float, float, str], list[tuple[float, float]]]:
+    """Measured (β, θ) points per (profile, dim, r_c/dx, h/dx, wall pressure) from tools/calibrate_wetting.py
+    (an entry without ``wall_pressure`` was measured with the solved walls)."""
     if not path.exists():
         return {}
     rows = json.loads(path.read_text()).get("wetting", [])
-    return {(r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3)):
+    return {(r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3),
+             r.get("wall_pressure", "solved")):
             [(p["beta"], p["theta_measured"]) for p in r["points"] if not p["lifted_off"]] for r in rows}

@@ -119,7 +119,7 @@ CALIBRATION, WETTING = _load_calibration()
 
 
 def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: float, theta_deg: float,
-                  mode: str = "calibrated") -> tuple[float, bool]:
+                  mode: str = "calibrated", wall_pressure: str = "solved") -> tuple[float, bool]:
     """β = s_sl/s_ll for a contact angle θ: with mode="calibrated" (the default) the measured map θ(β) of
     the profile and dimension (monotone interpolation in cos θ, tools/calibrate_wetting.py), Young's eq. 6
     where no map exists (3D, the cosine profile) or with mode="young". Returns (β, from_map).
@@ -127,8 +127,9 @@ def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: flo
     Why a map (physics.md §11): eq. 6 is off by −5° at 30° to +35° at 150° in this model (plate bridges with
     the walls' pressure share of pressure.py, 2026-12-18; with the earlier pairwise-acceleration extrapolation a
     30° wall read ≈ 47°: docs/measurements.md). The map is measured on liquid bridges between two plates 30 dx
-    apart, a geometry no validation case uses (tools/calibrate_wetting.py)."""
-    pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3)))
+    apart, a geometry no validation case uses (tools/calibrate_wetting.py). Each wall pressure
+    (``SimParams.wall_pressure``) has its own map."""
+    pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3), wall_pressure))
     if mode == "young" or not pts:
         return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False
     beta = np.array([p[0] for p in pts])
@@ -139,8 +140,8 @@ def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: flo
     if not (cos_m[0] <= c <= cos_m[-1]) or np.any(np.diff(beta) <= 0):
         lo, hi = np.degrees(np.arccos(cos_m[-1])), np.degrees(np.arccos(cos_m[0]))
         raise ValueError(f"contact angle theta={theta_deg} deg outside the measured wetting map of profile "
-                         f"{profile_name!r} in {dim}D; allowed: {lo:.1f} <= theta <= {hi:.1f} deg "
-                         f"(or wetting='young')")
+                         f"{profile_name!r} in {dim}D with wall_pressure={wall_pressure!r}; allowed: "
+                         f"{lo:.1f} <= theta <= {hi:.1f} deg (or wetting='young')")
     return float(np.interp(c, cos_m, beta)), True
 
 
@@ -167,6 +168,7 @@ class PairStrengths:
     def from_sigma_theta(
         cls, profile, dim: int, sigma: float, theta_deg: float, rc: float, h: float, dx: float,
         kappa: float | None = None, wetting: str = "calibrated", adhesion_ratio: float | None = None,
+        wall_pressure: str = "solved",
     ) -> "PairStrengths":
         if sigma < 0:
             raise ValueError(f"surface tension sigma={sigma} not allowed; allowed: sigma >= 0 N/m")
@@ -182,7 +184,7 @@ class PairStrengths:
         if adhesion_ratio is not None:
             beta, wet_cal = adhesion_ratio, False
         else:  # eq. 6, or its measured counterpart
-            beta, wet_cal = wetting_ratio(profile.name, dim, rc / dx, h / dx, theta_deg, wetting)
+            beta, wet_cal = wetting_ratio(profile.name, dim, rc / dx, h / dx, theta_deg, wetting, wall_pressure)
         return cls(s_ll=s_ll, s_sl=s_ll * beta, kappa=kappa, calibrated=calibrated, wetting_calibrated=wet_cal)
 
 

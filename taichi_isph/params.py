@@ -29,8 +29,8 @@ class SimParams:
     wetting: str = "calibrated"               # s_sl from the measured θ(β) map where one exists, else eq. 6; or "young"
     adhesion_ratio: float | None = None       # β = s_sl/s_ll set directly (overrides theta_deg; calibration)
     wall_pressure: str = "solved"             # WALL pressure: "solved" with the liquid (share of its neighbours'),
-    #   or "local" (each pair takes the liquid particle's own: no force along a flat wall; pressure.py). "local"
-    #   has no measured θ(β) map: set adhesion_ratio or wetting="young" with it (docs/measurements.md)
+    #   or "local" (each pair takes the liquid particle's own: no force along a flat wall; pressure.py); each has
+    #   its own θ(β) map (tools/calibrate_wetting.py)
     viscosity: str = "morris"                 # "morris" (paper eq. 2) or "monaghan" (central: conserves L)
     kappa: float | None = None                # σ_eff/σ_mf; None: the measured table in capillary.py
     domain_lo: tuple[float, ...] = (0.0, 0.0)  # cell-grid box [m]; periodic axes wrap on it
@@ -79,10 +79,6 @@ class SimParams:
             _check("adhesion_ratio", self.adhesion_ratio, 0.0 <= self.adhesion_ratio <= 1.5,
                    "0 <= adhesion_ratio <= 1.5")
         _check("wall_pressure", self.wall_pressure, self.wall_pressure in ("solved", "local"), "'solved' or 'local'")
-        if (self.wall_pressure == "local" and self.sigma > 0 and self.wetting == "calibrated"
-                and self.adhesion_ratio is None):
-            raise ValueError("parameter wall_pressure='local' with wetting='calibrated' not allowed: the θ(β) map is "
-                             "measured with wall_pressure='solved'; allowed: adhesion_ratio set, or wetting='young'")
         _check("viscosity", self.viscosity, self.viscosity in ("morris", "monaghan"), "'morris' or 'monaghan'")
         _check("cg_tol", self.cg_tol, 0 < self.cg_tol < 1, "0 < cg_tol < 1")
         _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")

@@ -62,7 +62,7 @@ class Simulation:
         profile = capillary.get_profile(params.profile)
         self.strengths = capillary.PairStrengths.from_sigma_theta(
             profile, d, params.sigma, params.theta_deg, params.rc, params.h, params.dx, kappa=params.kappa,
-            wetting=params.wetting, adhesion_ratio=params.adhesion_ratio)
+            wetting=params.wetting, adhesion_ratio=params.adhesion_ratio, wall_pressure=params.wall_pressure)
         # the cells' range: the widest interaction present, r_c only with surface tension (σ = 0: 2h, the kernel's;
         # the dam break of bench/peers.py walks 100 instead of 225 candidates per particle)
         radius = max(params.rc if self.strengths.active else 0.0, 2.0 * params.h)

@@ -1,4 +1,4 @@
-"""One Taichi runtime per test session: CPU, f64 (the validation precision)."""
+"""One Taichi runtime per test module: CPU, f64 (the validation precision)."""
 
 import pytest
 
@@ -9,5 +9,15 @@ runtime.init("cpu", "f64")
 
 @pytest.fixture(scope="session")
 def ti_cpu():
-    """Marker fixture: Taichi is initialised for the session (CPU, f64)."""
+    """Marker fixture: Taichi is initialised (CPU, f64)."""
     return True
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _fresh_taichi_runtime():
+    """A fresh Taichi runtime for each test module (``ti.init`` resets the last one). Taichi frees no SNode tree
+    (a block of fields) before its runtime is reset and crashes at the 513th (measured with Taichi 1.7.4: a
+    segmentation fault in ``from_numpy``); a Simulation takes 6 or more, so one runtime for the whole session ran
+    out of them once the suite held ≈ 300 tests (2026-12-18). Module-scoped fixtures are built after this one."""
+    runtime.init("cpu", "f64")
+    yield

@@ -43,7 +43,7 @@ def test_young_relation_eq6(theta):
 
 
 def test_wetting_map_is_the_default_and_interpolates_its_measured_points():
-    pts = capillary.WETTING[("smooth", 2, 6.0, 2.0)]  # measured by tools/calibrate_wetting.py
+    pts = capillary.WETTING[("smooth", 2, 6.0, 2.0, "solved")]  # measured by tools/calibrate_wetting.py
     for beta, theta in pts[1:-1]:
         b, from_map = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, theta)
         assert from_map and b == pytest.approx(beta, rel=1e-9)
@@ -52,6 +52,21 @@ def test_wetting_map_is_the_default_and_interpolates_its_measured_points():
     # no map in 3D or for the cosine profile: Young's eq. 6
     assert capillary.wetting_ratio("smooth", 3, 6.0, 2.0, 60.0) == (pytest.approx(0.75), False)
     assert capillary.wetting_ratio("cosine", 2, 4.0, 1.5, 60.0) == (pytest.approx(0.75), False)
+
+
+def test_local_walls_have_their_own_map():
+    """wall_pressure='local' (pressure.py) reads ≈ 24° more than the solved walls at the same β: its own map,
+    which cannot reach below ≈ 42° with β ≤ 1 (docs/measurements.md); outside it, a ValueError naming the range."""
+    pts = capillary.WETTING[("smooth", 2, 6.0, 2.0, "local")]
+    for beta, theta in pts[1:-1]:
+        b, from_map = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, theta, wall_pressure="local")
+        assert from_map and b == pytest.approx(beta, rel=1e-9)
+    b_local, _ = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, 60.0, wall_pressure="local")
+    b_solved, _ = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, 60.0)
+    assert b_local > b_solved + 0.05
+    lo = min(t for _, t in pts)
+    with pytest.raises(ValueError, match=r"wall_pressure='local'; allowed: .* <= theta"):
+        capillary.wetting_ratio("smooth", 2, 6.0, 2.0, lo - 5.0, wall_pressure="local")
 
 
 def test_calibrated_strength_uses_measured_factor():

@@ -16,7 +16,6 @@ from taichi_isph.params import SimParams
     ("profile", "lennard-jones", "one of"),
     ("rc_over_dx", 0.5, "1.5 <= rc_over_dx"),
     ("wall_pressure", "mirror", "'solved' or 'local'"),
-    ("wall_pressure", "local", "adhesion_ratio set, or wetting='young'"),  # no θ(β) map measured for it
 ])
 def test_bad_values_name_parameter_and_range(key, value, needle):
     with pytest.raises(ValueError) as err:

@@ -31,15 +31,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 BETAS = (0.95, 0.92, 0.89, 0.86, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.25, 0.2, 0.15)
+# the local wall pressure reads ≈ 24° more at the same β up to 90° (docs/measurements.md): β ≤ 1 spans θ ≥ 42° there
+BETAS_LOCAL = (1.0, 0.96, 0.92, 0.88, 0.84, 0.8, 0.75, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2)
 GAP_DX = 30
 MU = 0.02  # [Pa s]
 T_CAPS = 10.0
 # Only the engine default is calibrated: the paper's cosine profile runs with Young's eq. 6, as in the
 # paper (its measured θ(β), pinned, is kept in tools/wetting_cosine_2d.json for the record).
-SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0)]
+# (name, dim, profile, r_c/dx, h/dx, SimParams.wall_pressure, β values)
+SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", BETAS),
+        ("smooth-2d-local", 2, "smooth", 6.0, 2.0, "local", BETAS_LOCAL)]
 
 
-def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX) -> dict:
+def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX,
+                      wall_pressure: str = "solved") -> dict:
     from taichi_isph import observers, scenarios
     from taichi_isph import runtime as rt
     from taichi_isph.simulation import Observer
@@ -47,7 +52,8 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx:
     rt.init("cpu", "f64", threads=1)
     young = math.degrees(math.acos(max(-1.0, min(1.0, 2 * beta - 1))))
     # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
-    sim, plates = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta, mu=MU)
+    sim, plates = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta, mu=MU,
+                                         wall_pressure=wall_pressure)
     dx = sim.params.dx
     tc = scenarios.capillary_time(1000.0, 0.072, 0.5 * gap_dx * dx)
     hist = []
@@ -68,12 +74,12 @@ def main(argv=None) -> int:
     from taichi_isph.calibration import TABLE
     from taichi_isph.io import atomic_write_json
 
-    for name, dim, profile, rc, h in SETS:
+    for name, dim, profile, rc, h, wall_pressure, set_betas in SETS:
         if args.only and name not in args.only:
             continue
-        betas = list(args.betas or BETAS)
+        betas = list(args.betas or set_betas)
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
-            points = pool.starmap(equilibrium_angle, [(profile, b) for b in betas])
+            points = pool.starmap(equilibrium_angle, [(profile, b, T_CAPS, GAP_DX, wall_pressure) for b in betas])
         for pt in points:
             print(json.dumps({"set": name, **pt}), flush=True)
         table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
@@ -82,7 +88,8 @@ def main(argv=None) -> int:
             old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
             points = sorted([p for p in old if p["beta"] not in args.betas] + points, key=lambda p: -p["beta"])
         table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
-            "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h, "points": points,
+            "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
+            "wall_pressure": wall_pressure, "points": points,
             "command": f"python tools/calibrate_wetting.py --only {name}", "date": datetime.date.today().isoformat()}]
         atomic_write_json(TABLE, table)
     return 0
