@@ -38,8 +38,10 @@ ASSUMPTIONS = [
     "(We = ρ v0² 2R_d/σ = 17.6, Oh = μ/√(ρσR_d) = 0.024): at We ≈ 1 the Laplace pressure of the bulge "
     "emerging below a gap of a few μm (≈ 2σ/(g/2)) exceeds the drop's dynamic pressure and it would not "
     "drain; at We ≈ 18 it does.",
-    "Gap between the sphere surfaces g = R/2 = 12.5 μm; contact angle θ = 30° (Young's eq. 6, the engine "
-    "default; the 2D sessile case measures the resulting apparent angle, 50° at ci).",
+    "Gap between the sphere surfaces g = R/2 = 12.5 μm; contact angle θ = 30° (Young's eq. 6: the engine's "
+    "θ(β) maps are 2D only). The grains' wall pressure (Adami's with the pairwise term, pressure.py) made a "
+    "flat 2D wall of eq. 6's 30° read 46–49° in every geometry measured (2026-12-13/14, docs/measurements.md, "
+    "the wetting note): expect the grains to wet less than 30°.",
     "Gravity 9.81 m/s² downwards (Bond number ρ g R²/σ = 9e-5: inertia and capillarity dominate).",
     "Grain shells: the full spheres (the liquid wraps them), thickness max(r_c, 2h).",
     "Resolution: dx = 2.5 μm at ci (R/dx = 10, R_d/r_c = 1.7 with the default smooth profile: coarse), "
