@@ -136,31 +136,22 @@ def test_wall_pressure_carries_the_adhesion_share(ti_cpu, beta):
         assert np.abs(lhs - adami).max() >= 0.1 * norm and scale > 0
 
 
-def _wall_pressure_force_x(sim, beta):
-    """Σ over the liquid right of the drop's axis of the x-force of the WALL particles' pressure pairs [N/m]
-    (the symmetric gradient with the wall pressure the run uses), and the same sum's scale σ."""
-    from scipy.spatial import cKDTree
+def _wall_pressure_force_x(sim) -> float:
+    """The x-force of the WALL particles' pressure pairs on the liquid right of the drop's axis [N/m]
+    (tools/wall_forces.py: the symmetric gradient with the run's wall pressure)."""
+    import importlib.util
+    from pathlib import Path
 
-    from taichi_isph import kernels
     from taichi_isph.particles import LIQUID, WALL
 
-    st, prm = sim.state(), sim.params
-    x, p, kind = st["x"], st["p"], st["kind"]
-    liq, walls = np.flatnonzero(kind == LIQUID), np.flatnonzero(kind == WALL)
-    axis = x[liq, 0].mean()
-    c = prm.mass * prm.mass / prm.rho0**2
-    g = np.asarray(prm.gravity)
-    fx = 0.0
-    for li, js in enumerate(cKDTree(x[liq]).query_ball_tree(cKDTree(x[walls]), 2.0 * prm.h)):
-        i = liq[li]
-        if not js or x[i, 0] < axis:
-            continue
-        j = walls[np.asarray(js)]
-        r = x[i] - x[j]
-        pj = sim.pressure.wall_share * p[i] - prm.rho0 * (r @ g) if prm.wall_pressure == "local" else p[j]
-        grad = kernels.grad_w_np(r, prm.h, prm.dim)
-        fx += float(np.sum(-c * (p[i] + pj) * grad[:, 0]))
-    return fx
+    path = Path(__file__).resolve().parents[1] / "tools" / "wall_forces.py"
+    spec = importlib.util.spec_from_file_location("wall_forces_tool", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    st = sim.state()
+    liq, f = tool.wall_pair_forces(sim, np.flatnonzero(st["kind"] == WALL))
+    right = st["x"][liq, 0] > st["x"][st["kind"] == LIQUID, 0].mean()
+    return float(f[right, 1, 0].sum())
 
 
 def test_local_wall_pressure_pushes_only_along_the_normal(ti_cpu):
@@ -174,7 +165,7 @@ def test_local_wall_pressure_pushes_only_along_the_normal(ti_cpu):
         sim, _ = scenarios.sessile_drop(30.0, radius_dx=12, adhesion_ratio=0.913, wall_pressure=mode, mu=0.02)
         for _ in range(150):
             sim.step()
-        forces[mode] = _wall_pressure_force_x(sim, 0.913) / sim.params.sigma
+        forces[mode] = _wall_pressure_force_x(sim) / sim.params.sigma
     print(f"wall pressure's x-force on the right half [σ]: solved {forces['solved']:+.4f}, "
           f"local {forces['local']:+.4f}")
     assert abs(forces["local"]) <= 0.02

@@ -26,51 +26,63 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def plate_forces(sim, lay, p) -> tuple[dict, np.ndarray, dict]:
-    """(totals per (plate, side) of [adhesion, pressure, viscous] in N/m, gap profile per dx bin, heights)."""
+def wall_pair_forces(sim, walls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The force of the WALL particles ``walls`` on each liquid particle, by interaction: (liquid indices (m,),
+    forces (m, 3, dim) [N per unit depth in 2D]: adhesion (eq. 3, s_sl), pressure pairs (the symmetric gradient
+    with the wall pressure the run uses: ``SimParams.wall_pressure``), viscous pairs (Morris)). NumPy, from the
+    Simulation's state; liquid particles with no such wall within reach have zero forces."""
     from scipy.spatial import cKDTree
 
     from taichi_isph import kernels
     from taichi_isph.capillary import get_profile
-    from taichi_isph.particles import LIQUID, WALL
-    from validation import capillary_rise as cr
+    from taichi_isph.particles import LIQUID
 
     sp = sim.params
-    dx, rc, h, m = lay["dx"], sp.rc, sp.h, sp.mass
-    s_sl = sim.strengths.s_sl
+    rc, h, m, dim = sp.rc, sp.h, sp.mass, sp.dim
     shape = get_profile(sp.profile).shape
     c_visc, c_p = m * 2.0 * sp.mu / sp.rho0**2, m / sp.rho0**2
-    local = sp.wall_pressure == "local"
-    share = sim.pressure.wall_share
+    g = np.asarray(sp.gravity, dtype=float)
     st = sim.state()
     x, v, pr, kind = st["x"], st["v"], st["p"], st["kind"]
     liq = np.flatnonzero(kind == LIQUID)
-    heights = cr.measure(x[liq], lay)
+    out = np.zeros((liq.size, 3, dim))
+    for li, js in enumerate(cKDTree(x[liq]).query_ball_tree(cKDTree(x[walls]), max(rc, 2.0 * h))):
+        if not js:
+            continue
+        i, j = liq[li], walls[np.asarray(js)]
+        r = x[i] - x[j]
+        d = np.linalg.norm(r, axis=1)
+        q = np.clip(d / rc, 1e-9, 1.0)
+        out[li, 0] = (np.where(d < rc, sim.strengths.s_sl * shape(q) / q / rc, 0.0)[:, None] * r).sum(0)
+        gw = np.where(d < 2.0 * h, kernels.dw_dr_np(d, h, dim) / np.maximum(d, 1e-30), 0.0)
+        # local: p_w^(i) = β_w p_i + ρ (g − a_w)·(x_w − x_i), fixed walls (a_w = 0); solved: the wall's own p
+        pj = sim.pressure.wall_share * pr[i] - sp.rho0 * (r @ g) if sp.wall_pressure == "local" else pr[j]
+        out[li, 1] = ((-m * c_p * (pr[i] + pj) * gw)[:, None] * r).sum(0)
+        out[li, 2] = ((m * c_visc * d**2 * gw / (d**2 + 0.01 * h * h))[:, None] * (v[i] - v[j])).sum(0)
+    return liq, out
+
+
+def plate_forces(sim, lay, p) -> tuple[dict, np.ndarray, dict]:
+    """(totals per (plate, side) of the vertical [adhesion, pressure, viscous] in N/m, gap profile per dx bin,
+    heights)."""
+    from taichi_isph.particles import WALL
+    from validation import capillary_rise as cr
+
+    dx = lay["dx"]
+    x, kind = sim.state()["x"], sim.state()["kind"]
+    heights = cr.measure(sim.liquid_positions(), lay)
     totals, profile = {}, np.zeros((120, 3))
-    tree_l = cKDTree(x[liq])
     for k, (a, b, y0, _y1) in enumerate(lay["plates"]):
-        wi = np.flatnonzero((kind == WALL) & (x[:, 0] > a - 1e-6 * dx) & (x[:, 0] < b + 1e-6 * dx)
-                            & (x[:, 1] > y0 - 0.5 * dx))
-        for li, js in enumerate(tree_l.query_ball_tree(cKDTree(x[wi]), max(rc, 2.0 * h))):
-            if not js:
-                continue
-            i, j = liq[li], wi[np.asarray(js)]
-            r = x[i] - x[j]
-            d = np.linalg.norm(r, axis=1)
-            q = np.clip(d / rc, 1e-9, 1.0)
-            f_adh = np.where(d < rc, s_sl * shape(q) / q / rc, 0.0)[:, None] * r
-            g = np.where(d < 2.0 * h, kernels.dw_dr_np(d, h, 2) / np.maximum(d, 1e-30), 0.0)
-            pj = share * pr[i] + sp.rho0 * p.g * r[:, 1] if local else pr[j]  # g = (0, −g): ρ g·(x_j − x_i)
-            f_p = -m * c_p * (pr[i] + pj)[:, None] * g[:, None] * r
-            f_v = m * c_visc * (d**2 * g / (d**2 + 0.01 * h * h))[:, None] * (v[i] - v[j])
-            fy = np.array([f_adh[:, 1].sum(), f_p[:, 1].sum(), f_v[:, 1].sum()])
-            in_gap = lay["x_gap_lo"] < x[i, 0] < lay["x_gap_hi"]
-            key = (k, "gap" if in_gap else "outside")
-            totals[key] = totals.get(key, 0.0) + fy
-            if in_gap:
-                b_ = int(np.floor((x[i, 1] - heights["gap"]) / dx)) + 100
-                if 0 <= b_ < 120:
-                    profile[b_] += fy
+        walls = np.flatnonzero((kind == WALL) & (x[:, 0] > a - 1e-6 * dx) & (x[:, 0] < b + 1e-6 * dx)
+                               & (x[:, 1] > y0 - 0.5 * dx))
+        liq, f = wall_pair_forces(sim, walls)
+        fy = f[:, :, 1]
+        in_gap = (x[liq, 0] > lay["x_gap_lo"]) & (x[liq, 0] < lay["x_gap_hi"])
+        totals[(k, "gap")] = fy[in_gap].sum(0)
+        totals[(k, "outside")] = fy[~in_gap].sum(0)
+        bins = np.floor((x[liq, 1] - heights["gap"]) / dx).astype(int) + 100
+        ok = in_gap & (bins >= 0) & (bins < 120)
+        np.add.at(profile, bins[ok], fy[ok])
     return totals, profile, heights
 
 
