@@ -136,6 +136,13 @@ class PressureProjection:
         return -2.0 * self.mass / self.rho0**2 * r2 * g / (r2 + 0.01 * self.h * self.h)
 
     @ti.func
+    def _wall_hydrostatic(self, w, r_iw, g):
+        """ρ (g − a_w)·(x_w − x_i) for a WALL particle w at r_iw = x_i − x_w from liquid particle i: the part of the
+        local wall pressure p_w^(i) = β_w p_i + ρ (g − a_w)·(x_w − x_i) that is not the liquid's own (module
+        docstring); one formula for the PPE row and the gradient."""
+        return -self.rho0 * (g[None] - self.ps.a_w[w]).dot(r_iw)
+
+    @ti.func
     def _density(self, n):
         """Kernel-summation density ρ_i = Σ_j m W_ij (all kinds), for the density-invariance term."""
         x = ti.static(self.ps.x)
@@ -189,7 +196,7 @@ class PressureProjection:
                             if ti.static(self.stored):
                                 self.B[k] = 0.0
                             wall_b += bij
-                            rhs -= bij * self.rho0 * (g[None] - self.ps.a_w[j]).dot(r_ij)
+                            rhs += bij * self._wall_hydrostatic(j, r_ij, g)
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
                 rhs += -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
@@ -423,9 +430,9 @@ class PressureProjection:
     # -- walls and gradient -----------------------------------------------------------------------
     @ti.kernel
     def correct(self, n: ti.i32, dt: float, g: ti.template()):
-        """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles (g: the gravity field, for the local wall
-        pressure); for BODY particles the same
-        acceleration from liquid neighbours only is stored in ``a_body`` (velocity untouched)."""
+        """u^{n+1} = u* − Δt ∇p/ρ (symmetric form) for liquid particles; for BODY particles the same acceleration
+        from liquid neighbours only is stored in ``a_body`` (velocity untouched). g: the gravity field, for the
+        local wall pressure."""
         x, kind, p = ti.static(self.ps.x, self.ps.kind, self.ps.p)
         nb = self.nb
         c = self.mass / self.rho0**2
@@ -439,7 +446,7 @@ class PressureProjection:
                     pj = p[j]
                     if ti.static(self.local_walls):
                         if kind[j] == WALL:  # p_w^(i) = β_w p_i + ρ (g − a_w)·(x_w − x_i)
-                            pj = self.wall_share * p[i] - self.rho0 * (g[None] - self.ps.a_w[j]).dot(r_ij)
+                            pj = self.wall_share * p[i] + self._wall_hydrostatic(j, r_ij, g)
                     acc -= c * (p[i] + pj) * kernels.dw_dr_over_r(r_ij.norm(), self.h, self.a_d) * r_ij
                 self.ps.v[i] += dt * acc
             elif kind[i] == BODY:

@@ -105,7 +105,7 @@ class Simulation:
         self.neighbours.build(self.particles.x, n, pair)   # neighbours at x^n; pairwise force eq. 3 → a_pf
         self._predict(n, dt)                               # a = g + viscosity (eq. 2) + a_pf; u* = u^n + Δt a
         self.pressure.solve(dt, n, self.gravity)           # ρ_i; PPE with free-surface diagonal and wall rows
-        self.pressure.correct(n, dt, self.gravity)                     # u^{n+1} = u* − Δt ∇p/ρ
+        self.pressure.correct(n, dt, self.gravity)         # u^{n+1} = u* − Δt ∇p/ρ
         if self.bodies is not None:
             self.bodies.advance(dt)                        # grain force → Newton–Euler + DEM → move body particles
         self._advect(n, dt)                                # x^{n+1} = x^n + Δt (u^n + u^{n+1})/2

@@ -26,11 +26,12 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def wall_pair_forces(sim, walls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def wall_pair_forces(sim, walls: np.ndarray, state: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The force of the WALL particles ``walls`` on each liquid particle, by interaction: (liquid indices (m,),
     forces (m, 3, dim) [N per unit depth in 2D]: adhesion (eq. 3, s_sl), pressure pairs (the symmetric gradient
     with the wall pressure the run uses: ``SimParams.wall_pressure``), viscous pairs (Morris)). NumPy, from the
-    Simulation's state; liquid particles with no such wall within reach have zero forces."""
+    Simulation's state (``sim.state()`` unless given); liquid particles with no such wall within reach have zero
+    forces."""
     from scipy.spatial import cKDTree
 
     from taichi_isph import kernels
@@ -42,7 +43,7 @@ def wall_pair_forces(sim, walls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     shape = get_profile(sp.profile).shape
     c_visc, c_p = m * 2.0 * sp.mu / sp.rho0**2, m / sp.rho0**2
     g = np.asarray(sp.gravity, dtype=float)
-    st = sim.state()
+    st = state if state is not None else sim.state()
     x, v, pr, kind = st["x"], st["v"], st["p"], st["kind"]
     liq = np.flatnonzero(kind == LIQUID)
     out = np.zeros((liq.size, 3, dim))
@@ -65,17 +66,18 @@ def wall_pair_forces(sim, walls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def plate_forces(sim, lay, p) -> tuple[dict, np.ndarray, dict]:
     """(totals per (plate, side) of the vertical [adhesion, pressure, viscous] in N/m, gap profile per dx bin,
     heights)."""
-    from taichi_isph.particles import WALL
+    from taichi_isph.particles import LIQUID, WALL
     from validation import capillary_rise as cr
 
     dx = lay["dx"]
-    x, kind = sim.state()["x"], sim.state()["kind"]
-    heights = cr.measure(sim.liquid_positions(), lay)
+    st = sim.state()  # one copy from the fields for both plates
+    x, kind = st["x"], st["kind"]
+    heights = cr.measure(x[kind == LIQUID], lay)
     totals, profile = {}, np.zeros((120, 3))
     for k, (a, b, y0, _y1) in enumerate(lay["plates"]):
         walls = np.flatnonzero((kind == WALL) & (x[:, 0] > a - 1e-6 * dx) & (x[:, 0] < b + 1e-6 * dx)
                                & (x[:, 1] > y0 - 0.5 * dx))
-        liq, f = wall_pair_forces(sim, walls)
+        liq, f = wall_pair_forces(sim, walls, st)
         fy = f[:, :, 1]
         in_gap = (x[liq, 0] > lay["x_gap_lo"]) & (x[liq, 0] < lay["x_gap_hi"])
         totals[(k, "gap")] = fy[in_gap].sum(0)
