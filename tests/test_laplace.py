@@ -41,7 +41,8 @@ def test_sigma_2d_verified_on_other_radii(drops_2d):
 
 @pytest.mark.xfail(strict=True, reason="measured σ_eff/σ = 0.815 (0.816 at cg_tol 1e-6) over R = 10, 21, 24, 28 dx "
                    "(0.945 over 15, 22, 28 dx): R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and 0.98 σ at 15 dx, the "
-                   "interface is r_c thick; tolerance 3 %")
+                   "interface is r_c thick, and at R = 10 dx the centre pressure depends on the probe: 0.89-1.03 "
+                   "σ for four probes (docs/measurements.md, 2026-12-21); tolerance 3 %")
 def test_sigma_2d_down_to_10_dx(drops_2d):
     """The issue asks for 3 % down to R = 10 dx: the slope over 10–28 dx includes the small-drop deficit."""
     res, kappa = drops_2d
