@@ -30,8 +30,9 @@ def drop_params(dim: int, radius: float, dx: float, **kw) -> SimParams:
 
 
 def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
-                         progress: bool = False) -> dict:
-    """Centre pressure of a lattice ball of ``radius`` after relaxing; mean over ``average_tcap``."""
+                         progress: bool = False, max_steps: int | None = None) -> dict:
+    """Centre pressure of a lattice ball of ``radius`` after relaxing; mean over ``average_tcap`` (NaN if
+    ``max_steps`` ends the run before then)."""
     from .simulation import Observer, Simulation
 
     centre = np.asarray(params.domain_hi) / 2.0
@@ -48,14 +49,19 @@ def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2
             samples.append(st["p"][r < 0.5 * radius].mean())
             umax.append(s.timestep.vmax)
 
-    sim.run((relax_tcap + average_tcap) * tcap, [Observer(0.05 * tcap, sample)], progress=progress)
-    return {"radius": radius, "p_centre": float(np.mean(samples)), "p_std": float(np.std(samples)),
-            "umax": float(np.mean(umax)), "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
+    sim.run((relax_tcap + average_tcap) * tcap, [Observer(0.05 * tcap, sample)], progress=progress,
+            max_steps=max_steps)
+    nan = float("nan")
+    return {"radius": radius, "p_centre": float(np.mean(samples)) if samples else nan,
+            "p_std": float(np.std(samples)) if samples else nan, "umax": float(np.mean(umax)) if umax else nan,
+            "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
 
 
 def laplace_fit(radii, p_centre, dim: int) -> dict:
     """Least-squares p_c = P0 + c σ_eff / R; returns σ_eff, P0 and the rms residual [Pa]."""
     c = 1.0 if dim == 2 else 2.0
+    if not np.all(np.isfinite(np.asarray(p_centre, float))):  # a run stopped before sampling (max_steps)
+        return {"P0": float("nan"), "sigma_eff": float("nan"), "rms_residual_pa": float("nan")}
     curv = c / np.asarray(radii, float)
     A = np.stack([np.ones_like(curv), curv], axis=1)
     coef, *_ = np.linalg.lstsq(A, np.asarray(p_centre, float), rcond=None)
@@ -64,13 +70,15 @@ def laplace_fit(radii, p_centre, dim: int) -> dict:
 
 
 def measure_sigma(dim: int, profile: str, rc_over_dx: float, h_over_dx: float, radii_over_dx, dx: float = 1e-5,
-                  kappa: float = 1.0, progress: bool = False, **kw) -> dict:
-    """Laplace-slope σ_eff for drops of the given radii (in dx), with strengths set for ``kappa``."""
+                  kappa: float = 1.0, progress: bool = False, relax_tcap: float = 2.0, average_tcap: float = 1.0,
+                  max_steps: int | None = None, **kw) -> dict:
+    """Laplace-slope σ_eff for drops of the given radii (in dx), with strengths set for ``kappa`` (``kw``: more
+    ``drop_params``, e.g. ``sigma``, ``mu``)."""
     runs = []
     for rr in radii_over_dx:
         R = rr * dx
         p = drop_params(dim, R, dx, profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
-        runs.append(static_drop_pressure(p, R, progress=progress))
+        runs.append(static_drop_pressure(p, R, relax_tcap, average_tcap, progress, max_steps))
     fit = laplace_fit([r["radius"] for r in runs], [r["p_centre"] for r in runs], dim)
     sigma_in = p.sigma  # the σ the strengths were set for (an override in kw included)
     return {"dim": dim, "profile": profile, "rc_over_dx": rc_over_dx, "h_over_dx": h_over_dx, "kappa_in": kappa,
@@ -82,6 +90,22 @@ def load_table(path: Path = TABLE) -> dict[tuple[str, int, float, float], float]
         return {}
     rows = json.loads(path.read_text())["entries"]
     return {(r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3)): r["kappa"] for r in rows}
+
+
+def calibrated_bulk_pressure(profile: str, dim: int, rc_over_dx: float, h_over_dx: float,
+                             path: Path = TABLE) -> float | None:
+    """The bulk pressure P0 [Pa] of the calibration's Laplace fit at the calibrated strengths. The entry's fit
+    was made with the mean-field strengths (κ = 1), and P0 is the pairwise force's virial, linear in s_ll, so at
+    s_ll / κ it is P0_pa / κ (measured 2026-12-21: 22,554 Pa from the table against 22,555–22,557 Pa fitted to
+    drops of R = 20–30 dx at the calibrated strengths, 2D). It holds for the calibration's σ and dx
+    (``drop_params``' defaults) and scales as σ / dx. A drop's own σ is then R (p_c − P0) / c."""
+    if not path.exists():
+        return None
+    key = (profile, dim, round(rc_over_dx, 3), round(h_over_dx, 3))
+    for r in json.loads(path.read_text())["entries"]:
+        if (r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3)) == key:
+            return r["P0_pa"] / r["kappa"]
+    return None
 
 
 def load_wetting(path: Path = TABLE) -> dict[tuple[str, int, float, float, str], list[tuple[float, float]]]:

@@ -1,9 +1,9 @@
-"""Every validation case through the runner: the smoke tier (fast), and the contact-angle and
-capillary-rise cases at the ci tier (slow), asserting each ci tolerance as its own test.
+"""Every validation case through the runner: the smoke tier (fast), and the contact-angle, capillary-rise and
+Laplace cases at the ci tier (slow), asserting each ci tolerance as its own test.
 
 Smoke: checks only that each run completes, that every metric it reports is a finite number and that
-the results JSON has the protocol's keys. The ci tests run both cases in one ``execute`` call with
-jobs=2 (the runs of both cases share the two workers) and judge each metric that has a ci tolerance.
+the results JSON has the protocol's keys. The ci tests run the three cases in one ``execute`` call with
+jobs=2 (their runs share the two workers) and judge each metric that has a ci tolerance.
 A metric that missed its tolerance in a measured ci run is marked ``xfail(strict=True)`` below with the
 measured value; strict, so that a fix that makes it pass shows up and the mark has to go.
 
@@ -26,7 +26,7 @@ REQUIRED_KEYS = {
     "metrics", "series", "assumptions", "reference", "variants",
 }
 METRIC_KEYS = {"measured", "expected", "error", "tolerance", "pass", "basis", "paper"}
-CI_CASES = ("capillary_rise", "contact_angle")  # the longest run first: the two workers stay busy
+CI_CASES = ("capillary_rise", "contact_angle", "laplace")  # the longest runs first: the two workers stay busy
 SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
@@ -52,6 +52,10 @@ XFAIL: dict[str, str] = {
     "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.249 mm vs 3.046 mm (+6.7 %), tolerance ±5 %{_GAP}",
     "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.190 mm vs 2.031 mm (+7.8 %), tolerance ±5 %{_GAP}",
     "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.638 mm vs 1.523 mm (+7.6 %), tolerance ±5 %{_GAP}",
+    "laplace/2d/sigma_ratio": "ci run 2026-12-21 (CPU f64): measured σ_eff/σ = 0.826 over R = 10, 15, 21, 24, 28 dx "
+                              "(1.011 over 21–28 dx), tolerance ±0.03: R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and "
+                              "0.98 σ at 15 dx; at R = 10 dx the drop has no flat bulk and its centre pressure "
+                              "depends on the probe, 0.89–1.03 σ (docs/measurements.md, 2026-12-21)",
 }
 XFAIL_NOT_STRICT: set[str] = set()
 

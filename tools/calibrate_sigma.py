@@ -4,7 +4,7 @@ The slope p_c(1/R) is linear only once the drop is several interface thicknesses
 r_c = 6 dx) the centre pressures at R = 20, 25, 30 dx lie on one line to 0.02 Pa, while R·(p_c − P0)
 is 0.98 σ at R = 15 dx and 0.89 σ at R = 10 dx (an interface r_c thick on a drop 1.7 r_c wide). So κ is
 the planar-interface value from R ≥ 20 dx in 2D; in 3D, where 20 dx drops cost too much here, from
-R = 7–11 dx. tests/test_laplace.py verifies it on other radii and reports the small-drop deficit.
+R = 7–11 dx. The case validation/laplace.py verifies it on other radii and reports the small-drop deficit.
 
     python tools/calibrate_sigma.py [--only smooth-2d ...]
 

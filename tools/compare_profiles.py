@@ -135,7 +135,7 @@ def main(argv=None) -> int:
         "title": "Pairwise-force profiles compared (2D, R = 20 dx)",
         "text": ("Command: python tools/compare_profiles.py. Ellipse ε = 0.1, water (Oh ≈ 0.008), 5 capillary "
                  "times; square of side 40 dx at μ = 0.02 Pa s after 3 capillary times; σ from the Laplace slope "
-                 "on R = 21, 24, 28 dx with the measured κ (smaller drops: see test_laplace); "
+                 "on R = 21, 24, 28 dx with the measured κ (smaller drops: see validation/laplace.py); "
                  "sessile drops at μ = 0.005 Pa s after 5 capillary "
                  "times (θ: circle fit, mean over the last quarter). G: affine lattice shear modulus "
                  "(tools/shear_modulus.py) over σ/R." + (" QUICK RUN: not the table." if args.quick else "")),

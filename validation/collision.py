@@ -56,7 +56,7 @@ ASSUMPTIONS = [
     "analytic sphere of the DEM contact (physics.md §7).",
     "Resolution: dx = 1 μm at ci (R_d/dx = 9.3, drop apex 6 dx, r_c = 6 dx with the default smooth "
     "profile: the drop is about one pairwise range thick, below the 2.5 r_c where the calibrated σ holds, "
-    "tests/test_laplace.py), 0.5 μm at paper; smoke: 2.5 μm and 15 steps (runs only).",
+    "validation/laplace.py), 0.5 μm at paper; smoke: 2.5 μm and 15 steps (runs only).",
     "Liquid clusters: particles linked when closer than link_dx = 2 dx; a cluster touches a grain when one "
     "of its particles lies within R + 2 dx of the grain's centre. Bridge = a cluster touching both; "
     "rupture = the first sample (every 0.1 μs) after the bridge formed at which none does; satellites = "

@@ -1,0 +1,184 @@
+"""Laplace's law for free static drops, 2D and 3D (physics.md §3, §8, §10–11).
+
+A lattice disc (2D) or ball (3D) of radius R relaxes with no gravity. Its solved centre pressure is
+p_c = P0 + c σ/R (c = 1 in 2D, 2 in 3D), where P0 ≫ σ/R is the cohesive virial of the pairwise force that
+the pressure solve absorbs (≈ 18.8 σ/r_c in 2D with the calibrated strengths), so only pressure
+*differences* carry σ: the slope of p_c against the curvature c/R over several radii. The engine's s_ll is
+calibrated from that slope on R = 20, 25, 30 dx (2D) and 7, 9, 11 dx (3D) (``taichi_isph/calibration.json``,
+``tools/calibrate_sigma.py``). This case verifies σ on *other* radii over the ranges that the engine-core
+issue names (2D: 10–30 dx, 3D: 6–12 dx) and reports, per drop, R (p_c − P0)/(c σ) against the
+calibration's P0, and the spurious currents as a capillary number μ|u|max/σ.
+
+Reference: P.-S. Laplace (1806), Traité de mécanique céleste, Supplément au dixième livre; T. Young (1805),
+Phil. Trans. R. Soc. Lond. 95, 65. Nair & Pöschel (2017, EPJ Web Conf. 140, 09003, §2) state that the
+calibrated pairwise force must give "accurate Laplace pressure jump across interfaces"; they show no test.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from validation import _common as cm
+from validation.protocol import Tolerance
+
+NAME = "laplace"
+REFERENCE = (
+    "P.-S. Laplace (1806), Traité de mécanique céleste, suppl. au livre X; T. Young (1805), Phil. Trans. R. Soc. "
+    "Lond. 95, 65; the calibration the paper asks for: Nair & Pöschel (2017), EPJ Web Conf. 140, 09003, §2"
+)
+
+ASSUMPTIONS = [
+    "Liquid: σ = 0.072 N/m, ρ = 1000 kg/m³, μ = 0.02 Pa s (calibration.drop_params, the calibration's own "
+    "liquid; the viscosity damps the lattice's relaxation within ~1 capillary time), dx = 10 μm; the drop sits in "
+    "a box 4R + 16 dx wide, no gravity.",
+    "Profile: the engine default (smooth well, r_c = 6 dx, h = 2 dx) with the strengths from calibration.json "
+    "(κ = σ_eff/σ_mean-field measured on other radii; here only verified).",
+    "Radii: 2D R = 10, 15, 21, 24, 28 dx and 3D R = 6, 8, 12 dx, chosen to span the issue's ranges without the "
+    "calibration's radii; sigma_ratio_large is the slope over the 2D radii ≥ 21 dx (≥ 3.5 r_c), where the drop "
+    "has a flat bulk.",
+    "Centre pressure: the mean pressure of the particles within R/2 of the centre of mass, averaged over "
+    "t = 2–3 t_cap (t_cap = √(ρR³/σ)), sampled every 0.05 t_cap. A drop of R ≲ 2.5 r_c has no flat bulk, and "
+    "there the value depends on the probe (docs/measurements.md, 2026-12-21).",
+    "P0 for the per-drop ratios: calibration.json's bulk pressure (its fit's intercept, P0_pa/κ at the "
+    "calibrated strengths), i.e. a pressure difference against the calibration's drops.",
+]
+
+_SIGMA, _DX = 0.072, 1e-5  # the calibration's liquid and spacing (calibration.drop_params)
+
+
+@dataclass(frozen=True)
+class Params:
+    dim: int = 2  # 2 or 3
+    radii_dx: tuple = (10, 15, 21, 24, 28)  # drop radii [dx]
+    large_from_dx: float = 21.0  # sigma_ratio_large: the slope over radii >= this [dx] (2D only)
+    relax_tcap: float = 2.0  # relaxation before sampling [t_cap]
+    average_tcap: float = 1.0  # sampling window [t_cap]
+    mu: float = 0.02  # [Pa s]
+    profile: str = "smooth"
+    max_steps: int = 0  # stop each drop after this many steps (0: no limit; the ci build check only)
+
+    def __post_init__(self):
+        radii = tuple(self.radii_dx) if isinstance(self.radii_dx, list | tuple) else ()
+        checks = [
+            ("dim", self.dim in (2, 3), "2 or 3"),
+            ("radii_dx", len(radii) >= 3 and all(isinstance(r, int | float) and 3 <= r <= 60 for r in radii)
+             and len(set(radii)) == len(radii), "at least 3 distinct radii, each 3 <= R/dx <= 60"),
+            ("large_from_dx", self.large_from_dx > 0, "large_from_dx > 0"),
+            ("relax_tcap", self.relax_tcap > 0, "relax_tcap > 0"),
+            ("average_tcap", self.average_tcap >= 0.1, "average_tcap >= 0.1"),
+            ("mu", self.mu > 0, "mu > 0"),
+            ("profile", self.profile in ("smooth", "cosine"), "'smooth' or 'cosine'"),
+            ("max_steps", isinstance(self.max_steps, int) and self.max_steps >= 0, "an integer >= 0"),
+        ]
+        cm.check_params(self, checks)
+
+
+TIERS = {
+    "smoke": {"relax_tcap": 0.2, "average_tcap": 0.2},
+    "ci": {},
+    "paper": {"average_tcap": 2.0},
+}
+VARIANTS = {
+    "smoke": [{"label": "2d", "dim": 2, "radii_dx": (6, 8, 10)}, {"label": "3d", "dim": 3, "radii_dx": (4, 5, 6)}],
+    "ci": [{"label": "2d", "dim": 2}, {"label": "3d", "dim": 3, "radii_dx": (6, 8, 12)}],
+    "paper": [{"label": "2d", "dim": 2, "radii_dx": (10, 12, 15, 18, 21, 24, 28, 35)},
+              {"label": "3d", "dim": 3, "radii_dx": (6, 8, 10, 12, 14)}],
+}
+
+
+def _profile_sizes(p: Params) -> tuple[float, float]:
+    from taichi_isph.capillary import get_profile
+
+    prof = get_profile(p.profile)
+    return prof.recommended_rc_over_dx, prof.recommended_h_over_dx
+
+
+def simulate(params: Params, outdir: Path, arch_info) -> dict:
+    from taichi_isph import calibration, capillary
+
+    rc, h = _profile_sizes(params)
+    kappa = capillary.calibration_factor(params.profile, params.dim, rc, h)
+    if kappa is None:
+        raise ValueError(f"no measured σ calibration for ({params.profile}, {params.dim}D, r_c = {rc} dx, "
+                         f"h = {h} dx): run tools/calibrate_sigma.py")
+    res = calibration.measure_sigma(params.dim, params.profile, rc, h, params.radii_dx, dx=_DX, kappa=kappa,
+                                    relax_tcap=params.relax_tcap, average_tcap=params.average_tcap, mu=params.mu,
+                                    max_steps=params.max_steps or None)
+    runs = res["runs"]
+    c = 1.0 if params.dim == 2 else 2.0
+    sigma = res["sigma_in"]
+    p0 = calibration.calibrated_bulk_pressure(params.profile, params.dim, rc, h)
+    radii = [r["radius"] for r in runs]
+    metrics = {"sigma_ratio": res["sigma_ratio"], "P0_pa": res["P0"], "fit_rms_pa": res["rms_residual_pa"],
+               "spurious_ca": max(r["umax"] for r in runs) * params.mu / sigma, "kappa": kappa}
+    large = [r for rr, r in zip(params.radii_dx, runs, strict=True) if rr in _large_radii(params)]
+    if len(large) >= 3:
+        fit = calibration.laplace_fit([r["radius"] for r in large], [r["p_centre"] for r in large], 2)
+        metrics["sigma_ratio_large"] = fit["sigma_eff"] / sigma
+    ratios = [r["radius"] * (r["p_centre"] - p0) / (c * sigma) if p0 is not None else float("nan") for r in runs]
+    for rr, q in zip(params.radii_dx, ratios, strict=True):
+        metrics[f"laplace_ratio_R{int(round(rr))}"] = q
+    series = {"radius_dx": [r / _DX for r in radii], "p_centre_pa": [r["p_centre"] for r in runs],
+              "p_std_pa": [r["p_std"] for r in runs], "laplace_ratio": ratios, "umax": [r["umax"] for r in runs],
+              "steps": [r["steps"] for r in runs], "n": [r["n"] for r in runs], "P0_calibration_pa": p0,
+              "sigma": sigma, "c": c}
+    return {"metrics": metrics, "series": series}
+
+
+def _large_radii(p: Params) -> list:
+    return [r for r in p.radii_dx if r >= p.large_from_dx] if p.dim == 2 else []
+
+
+def reference(params: Params) -> dict:
+    ref = {"sigma_ratio": 1.0}
+    if len(_large_radii(params)) >= 3:
+        ref["sigma_ratio_large"] = 1.0
+    ref.update({f"laplace_ratio_R{int(round(r))}": 1.0 for r in params.radii_dx})
+    return ref
+
+
+_B2 = "issue (engine core): σ within 3 % in 2D for R from 10 to 30 dx (the slope over the case's radii)"
+_B2L = "the same 3 % on the drops with a flat bulk (R ≥ 21 dx = 3.5 r_c): the calibration checked on other radii"
+_B3 = "issue (engine core): σ within 5 % in 3D for R from 6 to 12 dx"
+TOLERANCES = {
+    "smoke": {},
+    "ci": {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
+           "3d/sigma_ratio": Tolerance("abs", 0.05, _B3)},
+    "paper": {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
+              "3d/sigma_ratio": Tolerance("abs", 0.05, _B3)},
+}
+
+
+def figures(result: dict, outdir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths: list[Path] = []
+    series = {k: v for k, v in (result.get("series") or {}).items() if v and v.get("p_centre_pa")}
+    if not series:
+        return paths
+    fig, axes = plt.subplots(1, len(series), figsize=(4.6 * len(series), 3.6), squeeze=False)
+    for ax, (label, s) in zip(axes[0], sorted(series.items()), strict=True):
+        R = np.asarray(s["radius_dx"], float)
+        p = np.asarray(s["p_centre_pa"], float)
+        curv = s["c"] / (R * _DX)  # c/R [1/m]
+        p0 = s.get("P0_calibration_pa")
+        ref0 = p0 if p0 is not None and math.isfinite(p0) else float(np.polyfit(curv, p, 1)[1])
+        xs = np.linspace(0.0, curv.max() * 1.05, 50)
+        ax.plot(1e-3 * xs, s["sigma"] * xs, "k--", lw=0.8, label="Laplace: σ c/R")
+        ax.plot(1e-3 * curv, p - ref0, "o", color="C0", label="ours: p_c − P0 (calibration)")
+        for Ri, ci, pi in zip(R, curv, p - ref0, strict=True):
+            ax.annotate(f"{Ri:g}", (1e-3 * ci, pi), fontsize=6, xytext=(3, -8), textcoords="offset points")
+        ax.set_xlabel("curvature c/R [1/mm] (labels: R/dx)")
+        ax.set_ylabel("Δp [Pa]")
+        ax.set_title(f"{label}: centre pressure against curvature", fontsize=9)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    cm.save_figure(fig, Path(outdir) / "laplace_slope.png", paths)
+    return paths
