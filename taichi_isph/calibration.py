@@ -57,9 +57,14 @@ def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2
             "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
 
 
+def laplace_factor(dim: int) -> float:
+    """c in Laplace's Δp = c σ / R: 1 for a disc (2D), 2 for a sphere (3D)."""
+    return 1.0 if dim == 2 else 2.0
+
+
 def laplace_fit(radii, p_centre, dim: int) -> dict:
     """Least-squares p_c = P0 + c σ_eff / R; returns σ_eff, P0 and the rms residual [Pa]."""
-    c = 1.0 if dim == 2 else 2.0
+    c = laplace_factor(dim)
     if not np.all(np.isfinite(np.asarray(p_centre, float))):  # a run stopped before sampling (max_steps)
         return {"P0": float("nan"), "sigma_eff": float("nan"), "rms_residual_pa": float("nan")}
     curv = c / np.asarray(radii, float)
@@ -89,7 +94,12 @@ def load_table(path: Path = TABLE) -> dict[tuple[str, int, float, float], float]
     if not path.exists():
         return {}
     rows = json.loads(path.read_text())["entries"]
-    return {(r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3)): r["kappa"] for r in rows}
+    return {_key(r): r["kappa"] for r in rows}
+
+
+def _key(row: dict) -> tuple[str, int, float, float]:
+    """A table row's (profile, dim, r_c/dx, h/dx), the ratios rounded as the lookups round them."""
+    return row["profile"], row["dim"], round(row["rc_over_dx"], 3), round(row["h_over_dx"], 3)
 
 
 def calibrated_bulk_pressure(profile: str, dim: int, rc_over_dx: float, h_over_dx: float,
@@ -101,9 +111,9 @@ def calibrated_bulk_pressure(profile: str, dim: int, rc_over_dx: float, h_over_d
     (``drop_params``' defaults) and scales as σ / dx. A drop's own σ is then R (p_c − P0) / c."""
     if not path.exists():
         return None
-    key = (profile, dim, round(rc_over_dx, 3), round(h_over_dx, 3))
+    key = _key({"profile": profile, "dim": dim, "rc_over_dx": rc_over_dx, "h_over_dx": h_over_dx})
     for r in json.loads(path.read_text())["entries"]:
-        if (r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3)) == key:
+        if _key(r) == key:
             return r["P0_pa"] / r["kappa"]
     return None
 
@@ -114,6 +124,5 @@ def load_wetting(path: Path = TABLE) -> dict[tuple[str, int, float, float, str],
     if not path.exists():
         return {}
     rows = json.loads(path.read_text()).get("wetting", [])
-    return {(r["profile"], r["dim"], round(r["rc_over_dx"], 3), round(r["h_over_dx"], 3),
-             r.get("wall_pressure", "solved")):
+    return {(*_key(r), r.get("wall_pressure", "solved")):
             [(p["beta"], p["theta_measured"]) for p in r["points"] if not p["lifted_off"]] for r in rows}

@@ -47,7 +47,7 @@ ASSUMPTIONS = [
     "calibrated strengths), i.e. a pressure difference against the calibration's drops.",
 ]
 
-_SIGMA, _DX = 0.072, 1e-5  # the calibration's liquid and spacing (calibration.drop_params)
+_DX = 1e-5  # the calibration's spacing (calibration.drop_params; its σ = 0.072 N/m comes back as sigma_in)
 
 
 @dataclass(frozen=True)
@@ -109,7 +109,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
                                     relax_tcap=params.relax_tcap, average_tcap=params.average_tcap, mu=params.mu,
                                     max_steps=params.max_steps or None)
     runs = res["runs"]
-    c = 1.0 if params.dim == 2 else 2.0
+    c = calibration.laplace_factor(params.dim)
     sigma = res["sigma_in"]
     p0 = calibration.calibrated_bulk_pressure(params.profile, params.dim, rc, h)
     radii = [r["radius"] for r in runs]
