@@ -32,6 +32,7 @@ class SimParams:
     #   or "local" (each pair takes the liquid particle's own: no force along a flat wall; pressure.py); each has
     #   its own θ(β) map (tools/calibrate_wetting.py)
     viscosity: str = "morris"                 # "morris" (paper eq. 2) or "monaghan" (central: conserves L)
+    wall_slip: str = "no_slip"                # fixed walls (WALL): "no_slip" or "free" (no viscous force; viscosity.py)
     kappa: float | None = None                # σ_eff/σ_mf; None: the measured table in capillary.py
     domain_lo: tuple[float, ...] = (0.0, 0.0)  # cell-grid box [m]; periodic axes wrap on it
     domain_hi: tuple[float, ...] = (1.0e-3, 1.0e-3)
@@ -79,6 +80,7 @@ class SimParams:
             _check("adhesion_ratio", self.adhesion_ratio, 0.0 <= self.adhesion_ratio <= 1.5,
                    "0 <= adhesion_ratio <= 1.5")
         _check("wall_pressure", self.wall_pressure, self.wall_pressure in ("solved", "local"), "'solved' or 'local'")
+        _check("wall_slip", self.wall_slip, self.wall_slip in ("no_slip", "free"), "'no_slip' or 'free'")
         _check("viscosity", self.viscosity, self.viscosity in ("morris", "monaghan"), "'morris' or 'monaghan'")
         _check("cg_tol", self.cg_tol, 0 < self.cg_tol < 1, "0 < cg_tol < 1")
         _check("cg_max_iter", self.cg_max_iter, self.cg_max_iter >= 1, "cg_max_iter >= 1")

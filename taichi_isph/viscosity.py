@@ -9,6 +9,10 @@
 
 No slip: wall and body particles carry the wall (rigid) velocity. Both forms are pairwise antisymmetric,
 so the force on a body particle from the liquid is the exact reaction of the force on the liquid.
+Free slip (``SimParams.wall_slip = "free"``): liquid–WALL pairs carry no viscous force, so a fixed wall exerts
+only normal (pressure) and pairwise forces; grains (BODY) stay no-slip. A symmetry plane, or a diagnostic: a
+contact line on a free-slip wall is not held by the wall's shear, so a shape's static angle is reached from
+either side (docs/measurements.md, "The contact line on a free-slip wall").
 """
 
 import taichi as ti
@@ -25,6 +29,7 @@ class _PairViscosity:
         self.a_d = kernels.alpha(params.dim, params.h)
         self.c = params.mass * 2.0 * params.mu / params.rho0**2
         self.dim = params.dim
+        self.free_slip = params.wall_slip == "free"  # a constant of the compiled kernels
 
     @ti.kernel
     def add(self, n: ti.i32):
@@ -42,7 +47,7 @@ class _PairViscosity:
                 k0, k1 = nb.row(i)
                 for k in range(k0, k1):
                     j = nb.nbr[k]
-                    if kind[i] == LIQUID or kind[j] == LIQUID:
+                    if (kind[i] == LIQUID or kind[j] == LIQUID) and not (ti.static(self.free_slip) and kind[j] == WALL):
                         r_ij = nb.disp(x[i], x[j])
                         acc += self.pair(r_ij, v[i] - v[j])
                 self.ps.a[i] += acc

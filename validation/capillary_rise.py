@@ -115,11 +115,13 @@ class Params:
     dt_safety: float = 1.0  # multiplies every engine time-step limit
     wetting: str = "calibrated"  # s_sl from the engine's measured θ(β) map (eq. 6 where none), or "young"
     wall_pressure: str = "solved"  # the engine's wall pressure: "solved" (default) or "local" (SimParams.wall_pressure)
+    wall_slip: str = "no_slip"  # the walls' viscous condition: "no_slip" (default) or "free" (SimParams.wall_slip)
     adhesion_ratio: float | None = None  # β = s_sl/s_ll set directly instead of from θ0 (None: from θ0 and wetting)
 
     def __post_init__(self):
         checks = [
             ("wall_pressure", self.wall_pressure in ("solved", "local"), "'solved' or 'local'"),
+            ("wall_slip", self.wall_slip in ("no_slip", "free"), "'no_slip' or 'free'"),
             ("adhesion_ratio", self.adhesion_ratio is None or 0.0 <= self.adhesion_ratio <= 1.5,
              "None or 0 <= adhesion_ratio <= 1.5"),
             ("wetting", self.wetting in ("calibrated", "young"), "'calibrated' or 'young'"),
@@ -227,7 +229,7 @@ def _sim_params(p: Params, domain_lo=(0.0, 0.0), domain_hi=(1.0, 1.0)):
     return SimParams(
         dim=2, dx=p.width / p.gap_dx, rho0=p.rho, mu=p.mu, sigma=p.sigma, theta_deg=p.theta0,
         gravity=(0.0, -p.g), profile=p.profile, dt_safety=p.dt_safety, wetting=p.wetting,
-        wall_pressure=p.wall_pressure, adhesion_ratio=p.adhesion_ratio,
+        wall_pressure=p.wall_pressure, wall_slip=p.wall_slip, adhesion_ratio=p.adhesion_ratio,
         domain_lo=tuple(domain_lo), domain_hi=tuple(domain_hi), periodic=(True, False),
     )
 

@@ -100,12 +100,14 @@ class Params:
     dt_safety: float = 1.0  # multiplies every engine time-step limit
     wetting: str = "calibrated"  # s_sl from the engine's measured θ(β) map (eq. 6 where none), or "young"
     wall_pressure: str = "solved"  # the engine's wall pressure: "solved" (default) or "local" (SimParams.wall_pressure)
+    wall_slip: str = "no_slip"  # the walls' viscous condition: "no_slip" (default) or "free" (SimParams.wall_slip)
     adhesion_ratio: float | None = None  # β = s_sl/s_ll set directly instead of from θ0 (None: from θ0 and wetting)
 
     def __post_init__(self):
         checks = [
             ("dim", self.dim in (2, 3), "2 or 3"),
             ("wall_pressure", self.wall_pressure in ("solved", "local"), "'solved' or 'local'"),
+            ("wall_slip", self.wall_slip in ("no_slip", "free"), "'no_slip' or 'free'"),
             ("adhesion_ratio", self.adhesion_ratio is None or 0.0 <= self.adhesion_ratio <= 1.5,
              "None or 0 <= adhesion_ratio <= 1.5"),
             ("wetting", self.wetting in ("calibrated", "young"), "'calibrated' or 'young'"),
@@ -253,7 +255,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     sim, level = scenarios.sessile_drop(
         p.theta0, p.radius_dx, start_angle(p), dx=p.dx, dim=p.dim, rho0=p.rho, sigma=p.sigma, mu=p.mu,
         profile=p.profile, dt_safety=p.dt_safety, wetting=p.wetting, wall_pressure=p.wall_pressure,
-        adhesion_ratio=p.adhesion_ratio, **box,
+        wall_slip=p.wall_slip, adhesion_ratio=p.adhesion_ratio, **box,
     )
     sp = sim.params
     centre = [0.5 * (sp.domain_lo[a] + sp.domain_hi[a]) if sp.periodic[a] else None for a in range(p.dim)]
