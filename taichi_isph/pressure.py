@@ -143,28 +143,29 @@ class PressureProjection:
         return -self.rho0 * (g[None] - self.ps.a_w[w]).dot(r_iw)
 
     @ti.func
-    def _density(self, n):
-        """Kernel-summation density ρ_i = Σ_j m W_ij (all kinds), for the density-invariance term."""
+    def _solid_density(self, i):
+        """Kernel-summation density ρ_i = Σ_j m W_ij (all kinds) of a solid particle (output only; a liquid row
+        sums its own in ``_assemble``'s row loop, where it enters the density-invariance term)."""
         x = ti.static(self.ps.x)
         nb = self.nb
-        for i in range(n):
-            s = self.mass * kernels.w(0.0, self.h, self.a_d)
-            k0, k1 = nb.row(i)
-            for k in range(k0, k1):
-                j = nb.nbr[k]
-                s += self.mass * kernels.w(nb.disp(x[i], x[j]).norm(), self.h, self.a_d)
-            self.ps.rho[i] = s
+        s = self.mass * kernels.w(0.0, self.h, self.a_d)
+        k0, k1 = nb.row(i)
+        for k in range(k0, k1):
+            s += self.mass * kernels.w(nb.disp(x[i], x[nb.nbr[k]]).norm(), self.h, self.a_d)
+        self.ps.rho[i] = s
 
     @ti.kernel
     def _assemble(self, n: ti.i32, dt: float, g: ti.template()):
         """Liquid rows: the PPE. Solid rows (solid particles with liquid in their support): the B-weighted
         hydrostatic extrapolation Σ_f B_wf (p_w − p_f) = Σ_f B_wf ρ (g + a_f^pf − a_w)·(x_w − x_f),
-        solved together with the liquid so that the matrix stays symmetric and nothing is lagged. First ρ_i
-        (stored in ``ps.rho``), in the same launch."""
+        solved together with the liquid so that the matrix stays symmetric and nothing is lagged. The
+        kernel-summation density ρ_i (stored in ``ps.rho``) is summed in the same loops: a liquid row's in its row
+        loop, a solid particle's in the first loop."""
         x, v, kind = ti.static(self.ps.x, self.ps.v, self.ps.kind)
         nb = self.nb
-        self._density(n)
         for i in range(n):
+            if kind[i] != LIQUID:
+                self._solid_density(i)
             solved = 1 if kind[i] == LIQUID else 0
             if kind[i] != LIQUID and not (ti.static(self.local_walls) and kind[i] == WALL):  # local: no wall rows
                 k0, k1 = nb.row(i)
@@ -181,12 +182,15 @@ class PressureProjection:
             if kind[i] == LIQUID:
                 div = 0.0
                 wall_b = 0.0
+                rho = self.mass * kernels.w(0.0, self.h, self.a_d)
                 k0, k1 = nb.row(i)
                 for k in range(k0, k1):
                     j = nb.nbr[k]
                     r_ij = nb.disp(x[i], x[j])
                     r2 = r_ij.norm_sqr()
-                    dw = kernels.dw_dr_over_r(ti.sqrt(r2), self.h, self.a_d)
+                    r = ti.sqrt(r2)
+                    rho += self.mass * kernels.w(r, self.h, self.a_d)
+                    dw = kernels.dw_dr_over_r(r, self.h, self.a_d)
                     grad = dw * r_ij
                     bij = self.coef_from(r2, dw)
                     if ti.static(self.stored):
@@ -199,7 +203,8 @@ class PressureProjection:
                             rhs += bij * self._wall_hydrostatic(j, r_ij, g)
                     diag += bij
                     div += self.vol * (v[j] - v[i]).dot(grad)
-                rhs += -div / dt + self.alpha * ti.max(self.ps.rho[i] - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
+                self.ps.rho[i] = rho
+                rhs += -div / dt + self.alpha * ti.max(rho - self.rho_ref, 0.0) / (self.rho_ref * dt * dt)
                 diag = ti.max(diag, self.a_full) - self.wall_share * wall_b
             elif self.solved[i]:
                 share = self.share(kind[i])
