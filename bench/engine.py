@@ -14,7 +14,7 @@ product instead of storing them (SimParams.ppe_coefficients): 3.6 KB less per pa
 
     python bench/engine.py [--quick] [--arch cpu|gpu] [--precision f32|f64] [--threads N]
                            [--sizes 2d:1e4 3d:1e5 ...] [--json bench/results.json] [--budget 600] [--profile]
-                           [--ppe-coefficients stored|on_the_fly] [--preconditioner auto|jacobi|multigrid]
+                           [--ppe-coefficients stored|stored_f32|on_the_fly] [--preconditioner auto|jacobi|multigrid]
 
 The PPE column says how each size solved its pressure: ``serial`` (one serial Jacobi-PCG kernel, small
 systems), ``jacobi`` (parallel Jacobi-PCG) or ``multigrid`` (parallel CG with the aggregation-multigrid V-cycle);
@@ -332,7 +332,8 @@ def matvec_bytes(sim, n: int, fsize: int) -> int:
     solved = sim.pressure.solved.to_numpy()[:n].astype(bool)
     rows = int(solved.sum())
     per_row = 4 + 4 + 4 + 5 * fsize + (0 if sim.pressure.stored else sim.params.dim * fsize + 4)
-    per_nbr = 4 + (fsize if sim.pressure.stored else 0)
+    coef_size = 4 if sim.params.ppe_coefficients == "stored_f32" else fsize
+    per_nbr = 4 + (coef_size if sim.pressure.stored else 0)
     return int(rows * per_row + int(nnk[solved].sum()) * per_nbr)
 
 
@@ -513,8 +514,9 @@ def main(argv=None) -> int:
                     help="override the sizes, e.g. --sizes 2d:1e4 3d:1e5")
     ap.add_argument("--json", type=Path, default=ROOT / "bench" / "results.json",
                     help="default bench/results.json")
-    ap.add_argument("--ppe-coefficients", choices=["stored", "on_the_fly"], default="stored",
-                    help="PPE coefficients B_ij stored per step or recomputed in every CG product (SimParams)")
+    ap.add_argument("--ppe-coefficients", choices=["stored", "stored_f32", "on_the_fly"], default="stored",
+                    help="PPE coefficients B_ij stored per step (in single precision: stored_f32) or recomputed in "
+                         "every CG product (SimParams)")
     ap.add_argument("--preconditioner", choices=["auto", "jacobi", "multigrid"], default="auto",
                     help="CG preconditioner of the parallel PPE solve (SimParams.cg_preconditioner)")
     ap.add_argument("--target-seconds", type=float, default=3.0, help="timed wall per size (default 3 s)")

@@ -41,7 +41,8 @@ class SimParams:
     cg_max_iter: int = 500
     cg_serial_entries: int = 500_000          # PPE solved in one serial kernel up to this many neighbour entries (CPU)
     cg_preconditioner: str = "auto"           # above cg_serial_entries: "multigrid" (multigrid.py), "jacobi", or "auto"
-    ppe_coefficients: str = "stored"          # B_ij "stored" per step, or "on_the_fly" (−3.6 KB/particle in 3D)
+    ppe_coefficients: str = "stored"          # B_ij "stored" per step, "stored_f32" (in single precision: −1.2 KB per
+    #   particle in 3D), or "on_the_fly" (recomputed in every CG product: −2.5 KB per particle in 3D)
     density_relax: float = 0.15               # compression-only density-invariance weight α (physics.md §4); 0.15, not
     #   0.05: at 0.05 a 2D bridge 110 dx long on a β = 0.097 wall grew a pressure mode ×1.9 per step (0.08 marginal,
     #   0.1 stable; docs/measurements.md, a fixed instability); static drops do not feel it (same centre pressure
@@ -88,8 +89,9 @@ class SimParams:
                "cg_serial_entries >= 0 (0: never serial)")
         _check("cg_preconditioner", self.cg_preconditioner, self.cg_preconditioner in ("auto", "jacobi", "multigrid"),
                "'auto', 'jacobi' or 'multigrid'")
-        _check("ppe_coefficients", self.ppe_coefficients, self.ppe_coefficients in ("stored", "on_the_fly"),
-               "'stored' or 'on_the_fly'")
+        _check("ppe_coefficients", self.ppe_coefficients,
+               self.ppe_coefficients in ("stored", "stored_f32", "on_the_fly"),
+               "'stored', 'stored_f32' or 'on_the_fly'")
         _check("density_relax", self.density_relax, 0 <= self.density_relax <= 1, "0 <= density_relax <= 1")
         _check("cfl", self.cfl, 0 < self.cfl <= 0.5, "0 < cfl <= 0.5")
         _check("dt_safety", self.dt_safety, 0 < self.dt_safety <= 4.0, "0 < dt_safety <= 4")

@@ -106,9 +106,12 @@ class PressureProjection:
         self.q = ti.field(float, cap)
         # B_ij of the kernel neighbours, built once per step and reused by every CG iteration, or (on_the_fly)
         # recomputed from the positions in every product: 8 bytes per neighbour (3.6 KB per particle in 3D)
-        # against a few flops per neighbour
-        self.stored = params.ppe_coefficients == "stored"
-        self.B = ti.field(float, neighbours.entries if self.stored else 1)
+        # against a few flops per neighbour. stored_f32: stored in single precision (4 bytes per neighbour) and the
+        # diagonal summed from the same rounded values, so A is exactly the matrix whose entries are stored
+        # (symmetric, and the rows of full support still sum to their diagonal); vectors and sums stay in float
+        self.stored = params.ppe_coefficients in ("stored", "stored_f32")
+        self.coef_dtype = ti.f32 if params.ppe_coefficients == "stored_f32" else float
+        self.B = ti.field(self.coef_dtype, neighbours.entries if self.stored else 1)
         # pressure-gradient acceleration of BODY particles from their liquid neighbours [m/s²]: the exact
         # reaction of the liquid's, summed into the force on a rigid grain (rigid.py)
         self.a_body = ti.Vector.field(self.dim, float, cap)
@@ -129,6 +132,11 @@ class PressureProjection:
     def coef(self, r_ij):
         r2 = r_ij.norm_sqr()
         return self.coef_from(r2, kernels.dw_dr_over_r(ti.sqrt(r2), self.h, self.a_d))
+
+    @ti.func
+    def _rounded(self, b):
+        """b as the stored coefficient holds it (rounded to f32 with ``ppe_coefficients="stored_f32"``)."""
+        return ti.cast(ti.cast(b, self.coef_dtype), float)
 
     @ti.func
     def coef_from(self, r2, g):
@@ -192,9 +200,9 @@ class PressureProjection:
                     rho += self.mass * kernels.w(r, self.h, self.a_d)
                     dw = kernels.dw_dr_over_r(r, self.h, self.a_d)
                     grad = dw * r_ij
-                    bij = self.coef_from(r2, dw)
+                    bij = self._rounded(self.coef_from(r2, dw))
                     if ti.static(self.stored):
-                        self.B[k] = bij * self.share(kind[j])
+                        self.B[k] = ti.cast(bij * self.share(kind[j]), self.coef_dtype)
                     if ti.static(self.local_walls):
                         if kind[j] == WALL:  # −B_ij p_w^(i) of the row: β_w B_ij p_i to the diagonal, the rest to b
                             if ti.static(self.stored):
@@ -214,14 +222,14 @@ class PressureProjection:
                     bij = 0.0
                     if kind[j] == LIQUID:
                         r_wj = nb.disp(x[i], x[j])
-                        bij = self.coef(r_wj)
+                        bij = self._rounded(self.coef(r_wj))
                         a_pf = ti.Vector.zero(float, self.dim)  # grains only (module docstring)
                         if kind[i] == BODY:
                             a_pf = self.ps.a_pf[j]
                         rhs += bij * self.rho0 * (g[None] + a_pf - self.ps.a_w[i]).dot(r_wj)
-                        bij *= share
+                        bij = self._rounded(bij * share)
                     if ti.static(self.stored):
-                        self.B[k] = bij
+                        self.B[k] = ti.cast(bij, self.coef_dtype)
                     diag += bij
                 if diag <= 0.0:
                     # liquid only at the support's edge, where B_wf rounds to 0 in f32: no coupling, not solved

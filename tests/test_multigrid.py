@@ -179,3 +179,17 @@ def test_serial_and_parallel_coarse_cycles_agree(drop, monkeypatch):
         mg.apply(n)
         out.append(pr.z.to_numpy()[:n])
     assert np.abs(out[0] - out[1]).max() <= 1e-14 * np.abs(out[0]).max()
+
+
+def test_multigrid_with_single_precision_coefficients(ti_cpu):
+    """The V-cycle's Galerkin matrices are built from the stored B_ij; stored in single precision
+    (ppe_coefficients='stored_f32') the multigrid-preconditioned solve gives the f64-storage pressures to 1e-5."""
+    p = []
+    for mode in ("stored", "stored_f32"):
+        sim, _ = scenarios.sessile_drop(60.0, radius_dx=20, cg_preconditioner="multigrid", cg_serial_entries=0,
+                                        ppe_coefficients=mode, cg_tol=1e-10)
+        for _ in range(4):
+            sim.step()
+        assert sim.pressure.method == "multigrid"
+        p.append(sim.state()["p"])
+    assert np.abs(p[0] - p[1]).max() <= 1e-5 * np.abs(p[0]).max()

@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+import taichi as ti
 
 from taichi_isph import scenarios
 
@@ -21,6 +22,36 @@ def test_on_the_fly_coefficients_match_stored(ti_cpu, dim):
     assert scale > 0
     assert np.abs(a["p"] - b["p"]).max() <= 1e-9 * scale
     assert np.abs(a["v"] - b["v"]).max() <= 1e-9 * max(np.abs(a["v"]).max(), 1e-30)
+
+
+@pytest.mark.parametrize("wall_pressure", ["solved", "local"])
+def test_single_precision_coefficients_match_stored(ti_cpu, wall_pressure):
+    """ppe_coefficients='stored_f32' stores B_ij in single precision (half the bytes) and sums the diagonal from
+    the same rounded values: the pressures of a relaxing sessile drop (liquid and wall rows) agree with f64
+    storage to well within the solver's tolerance (cg_tol 1e-4), and the matrix stays symmetric."""
+    states, sims = [], []
+    for mode in ("stored", "stored_f32"):
+        sim, _ = scenarios.sessile_drop(60.0, radius_dx=8, ppe_coefficients=mode, wall_pressure=wall_pressure,
+                                        cg_tol=1e-10)
+        for _ in range(5):
+            sim.step()
+        states.append(sim.state())
+        sims.append(sim)
+    a, b = states
+    scale = np.abs(a["p"]).max()
+    print(f"max |Δp| / max |p| = {np.abs(a['p'] - b['p']).max() / scale:.2e}")
+    assert np.abs(a["p"] - b["p"]).max() <= 1e-5 * scale
+    assert sims[1].pressure.B.dtype == ti.f32 and sims[0].pressure.B.dtype == ti.f64
+    pr, nb, n = sims[1].pressure, sims[1].neighbours, sims[1].n
+    B, nbr, start, count = pr.B.to_numpy(), nb.nbr.to_numpy(), nb.row_start.to_numpy(), nb.nn_kernel.to_numpy()
+    solved = pr.solved.to_numpy()[:n].astype(bool)
+    entries = {}
+    for i in np.flatnonzero(solved):
+        for k in range(start[i], start[i] + count[i]):
+            entries[(i, int(nbr[k]))] = B[k]
+    pairs = [(i, j) for (i, j) in entries if solved[j] and (j, i) in entries]
+    assert pairs
+    assert all(entries[(i, j)] == entries[(j, i)] for (i, j) in pairs)
 
 
 def test_serial_solve_equals_the_parallel_one(ti_cpu):
