@@ -38,8 +38,9 @@ test-fast: venv       ## unit tests only
 lint: venv
 	$(VENV)/bin/ruff check taichi_isph validation reproduce reports tests bench tools
 
-bench: venv           ## engine throughput tables -> bench/results.json (stored PPE coefficients), bench/results_on_the_fly.json (3D, recomputed)
+bench: venv           ## engine throughput tables -> bench/results.json (stored PPE coefficients), bench/results_stored_f32.json and bench/results_on_the_fly.json (3D)
 	$(PY) bench/engine.py
+	$(PY) bench/engine.py --ppe-coefficients stored_f32 --sizes 3d:1e4 3d:1e5 3d:1e6 --json bench/results_stored_f32.json
 	$(PY) bench/engine.py --ppe-coefficients on_the_fly --sizes 3d:1e4 3d:1e5 3d:1e6 --json bench/results_on_the_fly.json
 
 bench-quick: venv     ## the smallest sizes only (development)

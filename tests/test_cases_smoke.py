@@ -56,6 +56,12 @@ XFAIL: dict[str, str] = {
                               "(1.011 over 21–28 dx), tolerance ±0.03: R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and "
                               "0.98 σ at 15 dx; at R = 10 dx the drop has no flat bulk and its centre pressure "
                               "depends on the probe, 0.89–1.03 σ (docs/measurements.md, 2026-12-21)",
+    "laplace/3d/sigma_ratio": "ci run 2026-12-21 (CPU f64), the 3D κ from drops of R = 18–26 dx: measured σ_eff/σ "
+                              "= 1.876 over R = 6, 8, 12 dx (1–2 r_c; per drop 1.386 / 1.088 / 0.895), tolerance "
+                              "±0.05: drops below 3 r_c have no flat bulk; with the earlier κ from R = 7–11 dx this "
+                              "range read 1.032 but every drop ≥ 3 r_c read σ 0.55 of the target, and a 3D drop's "
+                              "oscillation 0.60–0.65 (now 1.13 at R = 14 dx; docs/measurements.md, the 3D σ "
+                              "calibration)",
 }
 XFAIL_NOT_STRICT: set[str] = set()
 

@@ -3,8 +3,13 @@
 The slope p_c(1/R) is linear only once the drop is several interface thicknesses wide: in 2D (smooth,
 r_c = 6 dx) the centre pressures at R = 20, 25, 30 dx lie on one line to 0.02 Pa, while R·(p_c − P0)
 is 0.98 σ at R = 15 dx and 0.89 σ at R = 10 dx (an interface r_c thick on a drop 1.7 r_c wide). So κ is
-the planar-interface value from R ≥ 20 dx in 2D; in 3D, where 20 dx drops cost too much here, from
-R = 7–11 dx. The case validation/laplace.py verifies it on other radii and reports the small-drop deficit.
+the planar-interface value from drops ≥ 3 r_c: 2D R = 20–30 dx. 3D likewise (since 2026-12-21): the local
+slope between neighbouring radii is 0.38 / 0.50 / 0.55 / 0.55 of the old 3D value over R = 14–16 / 16–18 /
+18–22 / 22–26 dx, i.e. flat from 3 r_c on, while the 3D κ measured on R = 7–11 dx before (0.925) made large
+drops' σ 0.55 of the target (docs/measurements.md, "The 3D σ calibration"). 3D drops settle within 0.25 t_cap
+(the centre pressure of R = 14 dx constant to 1 Pa from there on; R = 18 dx reads the same to 0.02 % after
+0.4 + 0.2 t_cap as after 2 + 1), so the 3D sets run that shorter protocol. The case validation/laplace.py
+verifies κ on other radii and reports the small-drop deviation.
 
     python tools/calibrate_sigma.py [--only smooth-2d ...]
 
@@ -22,12 +27,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from taichi_isph import runtime  # noqa: E402
 
-# (name, dim, profile, rc/dx, h/dx, calibration radii in dx)
+# (name, dim, profile, rc/dx, h/dx, calibration radii in dx (>= 3 r_c), relaxation and sampling [t_cap])
 SETS = [
-    ("smooth-2d", 2, "smooth", 6.0, 2.0, (20, 25, 30)),
-    ("cosine-2d", 2, "cosine", 4.0, 1.5, (20, 25, 30)),
-    ("smooth-3d", 3, "smooth", 6.0, 2.0, (7, 9, 11)),
-    ("cosine-3d", 3, "cosine", 4.0, 1.5, (7, 9, 11)),
+    ("smooth-2d", 2, "smooth", 6.0, 2.0, (20, 25, 30), 2.0, 1.0),
+    ("cosine-2d", 2, "cosine", 4.0, 1.5, (20, 25, 30), 2.0, 1.0),
+    ("smooth-3d", 3, "smooth", 6.0, 2.0, (18, 22, 26), 0.4, 0.2),
+    ("cosine-3d", 3, "cosine", 4.0, 1.5, (12, 15, 18), 0.4, 0.2),
 ]
 
 
@@ -35,22 +40,27 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", nargs="*", default=None, help=f"subset of {[s[0] for s in SETS]}")
     ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--threads", type=int, default=None, help="CPU threads (default: all)")
+    ap.add_argument("--dry-run", action="store_true", help="print the entries, do not write calibration.json")
     args = ap.parse_args(argv)
-    runtime.init(args.arch, "f64")
+    runtime.init(args.arch, "f64", threads=args.threads)
     from taichi_isph.calibration import TABLE, measure_sigma
     from taichi_isph.io import atomic_write_json
 
     table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
-    for name, dim, profile, rc, h, radii in SETS:
+    for name, dim, profile, rc, h, radii, relax, average in SETS:
         if args.only and name not in args.only:
             continue
-        res = measure_sigma(dim, profile, rc, h, radii)
+        res = measure_sigma(dim, profile, rc, h, radii, relax_tcap=relax, average_tcap=average)
         entry = {"name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
                  "kappa": res["sigma_ratio"], "P0_pa": res["P0"], "rms_residual_pa": res["rms_residual_pa"],
                  "radii_over_dx": list(radii), "p_centre_pa": [r["p_centre"] for r in res["runs"]],
+                 "relax_tcap": relax, "average_tcap": average,
                  "command": f"python tools/calibrate_sigma.py --only {name}",
                  "date": datetime.date.today().isoformat()}
         print(json.dumps(entry), flush=True)
+        if args.dry_run:
+            continue
         table["entries"] = [e for e in table["entries"] if e["name"] != name] + [entry]
         atomic_write_json(TABLE, table)
     return 0

@@ -4,10 +4,11 @@ A lattice disc (2D) or ball (3D) of radius R relaxes with no gravity. Its solved
 p_c = P0 + c σ/R (c = 1 in 2D, 2 in 3D), where P0 ≫ σ/R is the cohesive virial of the pairwise force that
 the pressure solve absorbs (≈ 18.8 σ/r_c in 2D with the calibrated strengths), so only pressure
 *differences* carry σ: the slope of p_c against the curvature c/R over several radii. The engine's s_ll is
-calibrated from that slope on R = 20, 25, 30 dx (2D) and 7, 9, 11 dx (3D) (``taichi_isph/calibration.json``,
-``tools/calibrate_sigma.py``). This case verifies σ on *other* radii over the ranges that the engine-core
-issue names (2D: 10–30 dx, 3D: 6–12 dx) and reports, per drop, R (p_c − P0)/(c σ) against the
-calibration's P0, and the spurious currents as a capillary number μ|u|max/σ.
+calibrated from that slope on drops ≥ 3 r_c: R = 20, 25, 30 dx (2D) and 18, 22, 26 dx (3D)
+(``taichi_isph/calibration.json``, ``tools/calibrate_sigma.py``). This case verifies σ on *other* radii over the
+ranges that the engine-core issue names (2D: 10–30 dx, 3D: 6–12 dx), and at the paper tier on large 3D drops
+(R = 16, 20, 24 dx), and reports, per drop, R (p_c − P0)/(c σ) against the calibration's P0, and the spurious
+currents as a capillary number μ|u|max/σ.
 
 Reference: P.-S. Laplace (1806), Traité de mécanique céleste, Supplément au dixième livre; T. Young (1805),
 Phil. Trans. R. Soc. Lond. 95, 65. Nair & Pöschel (2017, EPJ Web Conf. 140, 09003, §2) state that the
@@ -39,10 +40,13 @@ ASSUMPTIONS = [
     "(κ = σ_eff/σ_mean-field measured on other radii; here only verified).",
     "Radii: 2D R = 10, 15, 21, 24, 28 dx and 3D R = 6, 8, 12 dx, chosen to span the issue's ranges without the "
     "calibration's radii; sigma_ratio_large is the slope over the 2D radii ≥ 21 dx (≥ 3.5 r_c), where the drop "
-    "has a flat bulk.",
+    "has a flat bulk. The 3D calibration's drops are 18–26 dx (3–4.3 r_c); the issue's 3D range (1–2 r_c) has "
+    "no flat bulk, so the ci 3D check measures how far such drops are from the planar σ; the paper tier adds "
+    "3d_large (R = 16, 20, 24 dx), the calibration checked on other radii of its own regime.",
     "Centre pressure: the mean pressure of the particles within R/2 of the centre of mass, averaged over "
-    "t = 2–3 t_cap (t_cap = √(ρR³/σ)), sampled every 0.05 t_cap. A drop of R ≲ 2.5 r_c has no flat bulk, and "
-    "there the value depends on the probe (docs/measurements.md, 2026-12-21).",
+    "t = 2–3 t_cap (t_cap = √(ρR³/σ)), sampled every 0.05 t_cap; 3d_large over 0.4–0.6 t_cap (3D drops settle "
+    "within 0.25 t_cap: R = 18 dx reads the same to 0.02 % both ways). A drop of R ≲ 2.5 r_c has no flat bulk, "
+    "and there the value depends on the probe (docs/measurements.md, 2026-12-21).",
     "P0 for the per-drop ratios: calibration.json's bulk pressure (its fit's intercept, P0_pa/κ at the "
     "calibrated strengths), i.e. a pressure difference against the calibration's drops.",
 ]
@@ -86,7 +90,8 @@ VARIANTS = {
     "smoke": [{"label": "2d", "dim": 2, "radii_dx": (6, 8, 10)}, {"label": "3d", "dim": 3, "radii_dx": (4, 5, 6)}],
     "ci": [{"label": "2d", "dim": 2}, {"label": "3d", "dim": 3, "radii_dx": (6, 8, 12)}],
     "paper": [{"label": "2d", "dim": 2, "radii_dx": (10, 12, 15, 18, 21, 24, 28, 35)},
-              {"label": "3d", "dim": 3, "radii_dx": (6, 8, 10, 12, 14)}],
+              {"label": "3d", "dim": 3, "radii_dx": (6, 8, 10, 12, 14)},
+              {"label": "3d_large", "dim": 3, "radii_dx": (16, 20, 24), "relax_tcap": 0.4, "average_tcap": 0.2}],
 }
 
 
@@ -144,12 +149,13 @@ def reference(params: Params) -> dict:
 _B2 = "issue (engine core): σ within 3 % in 2D for R from 10 to 30 dx (the slope over the case's radii)"
 _B2L = "the same 3 % on the drops with a flat bulk (R ≥ 21 dx = 3.5 r_c): the calibration checked on other radii"
 _B3 = "issue (engine core): σ within 5 % in 3D for R from 6 to 12 dx"
+_B3L = "the same 5 % on 3D drops ≥ 2.7 r_c (R = 16–24 dx), the calibration's regime, on radii other than its own"
 TOLERANCES = {
     "smoke": {},
     "ci": {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
            "3d/sigma_ratio": Tolerance("abs", 0.05, _B3)},
     "paper": {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
-              "3d/sigma_ratio": Tolerance("abs", 0.05, _B3)},
+              "3d/sigma_ratio": Tolerance("abs", 0.05, _B3), "3d_large/sigma_ratio": Tolerance("abs", 0.05, _B3L)},
 }
 
 
