@@ -332,7 +332,9 @@ def matvec_bytes(sim, n: int, fsize: int) -> int:
     solved = sim.pressure.solved.to_numpy()[:n].astype(bool)
     rows = int(solved.sum())
     per_row = 4 + 4 + 4 + 5 * fsize + (0 if sim.pressure.stored else sim.params.dim * fsize + 4)
-    coef_size = 4 if sim.params.ppe_coefficients == "stored_f32" else fsize
+    from taichi.lang.util import to_numpy_type
+
+    coef_size = np.dtype(to_numpy_type(sim.pressure.B.dtype)).itemsize  # 4 with stored_f32 or at f32
     per_nbr = 4 + (coef_size if sim.pressure.stored else 0)
     return int(rows * per_row + int(nnk[solved].sum()) * per_nbr)
 
