@@ -385,6 +385,27 @@ def deformation(x: np.ndarray, axis: int = 0) -> float:
     return float((var[axis] - other) / (var[axis] + other))
 
 
+def zero_crossings(t, d) -> np.ndarray:
+    """Times where the sampled signal d(t) changes sign, each interpolated linearly between its two samples.
+
+    A sample exactly at zero counts once, at its own time. With ``oscillation_period`` this reads the mode-2
+    period of an oscillating drop from ``deformation`` samples (physics.md §8: Rayleigh's period).
+    """
+    t = np.asarray(t, dtype=float)
+    d = np.asarray(d, dtype=float)
+    if t.ndim != 1 or t.shape != d.shape:
+        raise ValueError(f"t and d must be 1D arrays of equal length (got shapes {t.shape} and {d.shape})")
+    s = np.sign(d)
+    i = np.flatnonzero((s[:-1] != s[1:]) & (s[:-1] != 0))
+    return t[i] - d[i] * (t[i + 1] - t[i]) / (d[i + 1] - d[i])
+
+
+def oscillation_period(t, d) -> float:
+    """Period of an oscillation from its zero crossings: twice their mean spacing; NaN with fewer than two."""
+    c = zero_crossings(t, d)
+    return 2.0 * float(np.mean(np.diff(c))) if len(c) >= 2 else float("nan")
+
+
 def _estimate_dx(x: np.ndarray) -> float:
     d, _ = cKDTree(x).query(x, k=2)
     return float(np.median(d[:, 1]))

@@ -30,28 +30,30 @@ CI_CASES = ("capillary_rise", "contact_angle", "laplace")  # the longest runs fi
 SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
-# "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic
-# on one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of
-# 2026-12-18 (`python -m validation contact_angle capillary_rise --tier ci --jobs 2`, the walls' pressure share
-# β_w and the map re-measured with it; docs/measurements.md). The rise moves by up to 1 % of h̄ when only the
-# summation order changes (three neighbour orders measured on 2026-12-14), and the summation order also changes
-# with the machine (the rise runs read up to 1 % apart on two machines, the contact angles the same to the printed
-# digits). No mark is non-strict now (XFAIL_NOT_STRICT): the rise misses lie ≥ 1.6 % of h̄ beyond the tolerance,
-# more than the machines differ, and the contact angles agree between machines. Remove an entry when it passes.
-_CA = "ci run 2026-12-18 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
-_RISE = "ci run 2026-12-18 (CPU f64, jobs=2, wetting map)"
-_GAP = ("; the same runs' outer menisci read 25.7 / 26.2 / 28.1° (implying +4.0 / +3.6 / +1.9 %) and the gap rises "
-        "1.03 / 1.04 / 1.06× what they imply, at the ci gap of 1.7 r_c (docs/measurements.md)")
+# "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic on
+# one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of the
+# clean-clone CI run of 2026-12-21 at e873422 (its results files; the same to the printed digits at 9a09f04 and in
+# `python -m validation contact_angle capillary_rise --tier ci --jobs 2` at f66c10c; docs/measurements.md). The rise
+# moves by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured on 2026-12-14), and
+# the summation order also changes with the machine (the rise runs read up to 1 % apart on two machines, the contact
+# angles the same to the printed digits). No mark is non-strict now (XFAIL_NOT_STRICT): the rise misses lie ≥ 1.5 % of
+# h̄ beyond the tolerance, more than the machines differ, and the contact angles agree between machines. Remove an
+# entry when it passes.
+_CA = "ci run 2026-12-21 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
+_RISE = "ci run 2026-12-21 (CPU f64, jobs=2, wetting map)"
+_GAP = ("; the same runs' outer menisci read 25.5 / 25.7 / 29.1° for the map's 30°: the map, measured on bridges "
+        "30 dx tall, does not hold for single-wall menisci 9 dx tall, and the gap of 1.7 r_c rises more than its "
+        "own walls' angle implies (docs/measurements.md)")
 XFAIL: dict[str, str] = {
-    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 46.7° vs 30.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 44.7° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 47.0° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 45.0° vs 30.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 77.0° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 73.8° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=120/theta_cap": f"{_CA}: measured 125.8° vs 120.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=150/theta_fit": f"{_CA}: measured 163.3° vs 150.0°, tolerance ±5°",
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.249 mm vs 3.046 mm (+6.7 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.190 mm vs 2.031 mm (+7.8 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.638 mm vs 1.523 mm (+7.6 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.245 mm vs 3.046 mm (+6.5 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.193 mm vs 2.031 mm (+8.0 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.628 mm vs 1.523 mm (+6.9 %), tolerance ±5 %{_GAP}",
     "laplace/2d/sigma_ratio": "ci run 2026-12-21 (CPU f64): measured σ_eff/σ = 0.826 over R = 10, 15, 21, 24, 28 dx "
                               "(1.011 over 21–28 dx), tolerance ±0.03: R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and "
                               "0.98 σ at 15 dx; at R = 10 dx the drop has no flat bulk and its centre pressure "

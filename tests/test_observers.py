@@ -234,6 +234,22 @@ def test_deformation_sign_and_value():
     assert o.deformation(ell3, axis=1) < 0
 
 
+def test_zero_crossings_and_period_of_a_damped_cosine():
+    """A damped cosine sampled coarsely: the interpolated crossings are within the sampling's second-order
+    error of the exact (k + ½)T/2, and the period is T; a sample at exactly zero counts once."""
+    T = 0.37
+    t = np.arange(0.0, 3.0, 0.013)
+    d = np.exp(-t) * np.cos(2 * np.pi * t / T)
+    c = o.zero_crossings(t, d)
+    exact = (np.arange(len(c)) + 0.5) * T / 2
+    assert len(c) == int(3.0 / (T / 2) + 0.5) and np.abs(c - exact).max() < 2e-4
+    assert o.oscillation_period(t, d) == pytest.approx(T, rel=1e-4)
+    assert list(o.zero_crossings([0, 1, 2, 3], [1.0, 0.0, -1.0, -2.0])) == [1.0]
+    assert math.isnan(o.oscillation_period([0, 1, 2], [1.0, -1.0, -2.0]))
+    with pytest.raises(ValueError, match="equal length"):
+        o.zero_crossings([0, 1], [1.0])
+
+
 def test_surface_radius_stats_roundness():
     mean, std = o.surface_radius_stats(g.ball((1.0, 1.0), 20.0, 1.0), 1.0)
     assert mean == pytest.approx(19.5, abs=0.5) and std / mean < 0.02

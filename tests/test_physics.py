@@ -86,9 +86,8 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
                                                     ds.append(observers.deformation(s.liquid_positions()))))],
             progress=False)
     ds = np.array(ds)
-    crossings = np.flatnonzero(np.sign(ds[1:]) != np.sign(ds[:-1]))
-    t_cross = np.array(ts)[crossings]
-    period = 2 * np.mean(np.diff(t_cross)) if len(t_cross) >= 2 else float("nan")
+    crossings = observers.zero_crossings(ts, ds)
+    period = observers.oscillation_period(ts, ds)
     rayleigh = scenarios.rayleigh_period(2, RHO, SIGMA, R * dx)
     print(f"sign changes {len(crossings)}, period {period / rayleigh:.3f} × Rayleigh, min deformation {ds.min():+.4f}")
     assert len(crossings) >= 2

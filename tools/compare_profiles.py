@@ -37,10 +37,8 @@ def ellipse(profile, t_caps):
     sim.run(t_caps * tc, [Observer(0.02 * tc, lambda s: (ts.append(s.t), ds.append(observers.deformation(
         s.liquid_positions()))))], progress=False)
     ds = np.array(ds)
-    cross = np.flatnonzero(np.sign(ds[1:]) != np.sign(ds[:-1]))
-    tcr = np.array(ts)[cross]
-    period = 2 * np.mean(np.diff(tcr)) if len(tcr) >= 2 else float("nan")
-    return {"sign_changes": int(len(cross)),
+    period = observers.oscillation_period(ts, ds)
+    return {"sign_changes": int(len(observers.zero_crossings(ts, ds))),
             "period_over_rayleigh": period / scenarios.rayleigh_period(2, RHO, SIGMA, R_DX * dx),
             "min_deformation": float(ds.min()), "initial_deformation": float(ds[0]),
             "ms_per_step": 1e3 * sim.wall_time / max(sim.steps, 1), "steps": sim.steps}

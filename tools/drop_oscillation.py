@@ -14,8 +14,6 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from taichi_isph import runtime  # noqa: E402
@@ -42,13 +40,11 @@ def main(argv=None) -> int:
     sim.run(args.tcap * tc, [Observer(0.02 * tc, lambda s: (ts.append(s.t),
                                                             ds.append(observers.deformation(s.liquid_positions()))))],
             progress=False)
-    t, d = np.array(ts), np.array(ds)
-    i = np.flatnonzero(np.sign(d[1:]) != np.sign(d[:-1]))
-    crossings = t[i] - d[i] * (t[i + 1] - t[i]) / (d[i + 1] - d[i])
+    crossings = observers.zero_crossings(ts, ds)
     if len(crossings) < 2:
         print(f"fewer than 2 zero crossings of the deformation in {args.tcap} t_cap: no period")
         return 1
-    period = 2.0 * float(np.mean(np.diff(crossings)))
+    period = observers.oscillation_period(ts, ds)
     rayleigh = scenarios.rayleigh_period(args.dim, p.rho0, p.sigma, R)
     print(f"{args.dim}D R = {args.radius_dx:g} dx, N = {sim.n}: zero crossings at t/t_cap "
           f"{', '.join(f'{c / tc:.3f}' for c in crossings)}; period {period / rayleigh:.3f} × Rayleigh, "
