@@ -30,7 +30,7 @@ import numpy as np
 import taichi as ti
 from scipy.integrate import quad
 
-from .particles import LIQUID
+from .particles import LIQUID, WALL
 
 Q_MIN = 1e-9  # r/r_c below which the pair force's f(q)/q is held at its value (F → 0 as r_ij → 0)
 
@@ -190,10 +190,12 @@ class PairStrengths:
 
 @ti.data_oriented
 class PairwiseForce:
-    """Acceleration of eq. 3 on every particle: liquid–liquid pairs with s_ll, liquid–solid with s_sl.
+    """Acceleration of eq. 3 on every particle that moves: liquid–liquid pairs with s_ll, liquid–solid with s_sl.
 
-    Computed for liquid *and* solid particles, so that the force on a rigid body is the exact reaction
-    of what it does to the liquid. Pairwise and antisymmetric: conserves linear and angular momentum.
+    Computed for liquid *and* grain (BODY) particles, so that the force on a rigid body is the exact reaction
+    of what it does to the liquid. Pairwise and antisymmetric: conserves linear and angular momentum. A fixed
+    wall (WALL) gets a_pf = 0 without its sum: nothing reads the force on it (it is a momentum sink by design,
+    and its pressure rows use the liquid's a_pf), and in the wetting cases it holds most of the particles.
     """
 
     def __init__(self, particles, neighbours, profile, rc: float, mass: float, strengths: PairStrengths):
@@ -246,6 +248,11 @@ class PairwiseForce:
             self.kind_sorted[s] = self.ps.kind[order[s]]
 
     @ti.func
+    def acts_on(self, i):
+        """Whether particle i needs its pair sum: every kind but a fixed wall."""
+        return self.ps.kind[i] != WALL
+
+    @ti.func
     def pair(self, i, s, r_ij, r2):
         """F_ij on particle i from the particle in cell-order slot s (``gather``); 0 beyond r_c and at r_ij = 0."""
         return self._pair(self.ps.kind[i], self.kind_sorted[s], r_ij, r2, self.s_ll[None], self.s_sl[None])
@@ -274,6 +281,8 @@ class PairwiseForce:
             ci, fi = nb.locate(x[i])
             for c in range(nb.n_segments):  # r_c > 2h: the cells, not the kernel lists
                 start, end = nb.segment(ci, fi, c, nb.radius)
+                if not self.acts_on(i):
+                    end = start
                 for s in range(start, end):
                     j = nb.sorted[s]
                     r_ij = nb.disp(x[i], x[j])

@@ -340,7 +340,8 @@ class NeighbourList:
         through ``sorted``, 3D 9.3e3 particles 38.1–38.4 ms, 2D 6.4e3 3.7–4.6 ms; the two loops 25.7–25.9 and
         2.4–3.3 ms; the row computed once for both trims (``row_of``) 24.3 and 2.3–3.3 ms. Neither loop branches on
         the distance: in a disordered packing whether a candidate is in range is a coin toss that the CPU
-        mispredicts (2026-12-17, one loop for both: 50.6 / 53.1 ms with branches, 41.4 / 44.0 ms without)."""
+        mispredicts (2026-12-17, one loop for both: 50.6 / 53.1 ms with branches, 41.4 / 44.0 ms without). A row
+        for which ``pair.acts_on(i)`` is false (fixed walls) skips the pair sum: one branch per run, not per pair."""
         rk2 = self.kernel_radius * self.kernel_radius
         outgrown = 0
         if ti.static(summed):
@@ -352,13 +353,17 @@ class NeighbourList:
             room = self.row_start[i + 1] - start
             nk = 0
             acc = ti.Vector.zero(float, self.dim)
+            acts = True
+            if ti.static(summed):
+                acts = pair.acts_on(i)  # no pair sum for a particle whose force nothing reads (a fixed wall)
             for k in range(self.n_segments):
                 base, d2, inside = self.row_of(ci, fi, k)
                 if ti.static(summed):
-                    c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.radius)
-                    for s in range(c0, c1):
-                        r_ij = self.disp_to_slot(xi, s)
-                        acc += pair.pair(i, s, r_ij, r_ij.norm_sqr())  # 0 beyond its range and for i itself
+                    if acts:
+                        c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.radius)
+                        for s in range(c0, c1):
+                            r_ij = self.disp_to_slot(xi, s)
+                            acc += pair.pair(i, s, r_ij, r_ij.norm_sqr())  # 0 beyond its range and for i itself
                 c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.kernel_radius)
                 for s in range(c0, c1):
                     j = self.sorted[s]

@@ -5,7 +5,7 @@ import pytest
 
 from taichi_isph import capillary
 from taichi_isph.params import SimParams
-from taichi_isph.particles import BODY, LIQUID
+from taichi_isph.particles import BODY, LIQUID, WALL
 
 
 def test_mean_field_reproduces_paper_eq5_constant():
@@ -147,3 +147,40 @@ def test_force_summed_in_the_neighbour_walk_equals_its_own_walk(ti_cpu, dim):
     sim.particles.a_pf.fill(0)
     sim.neighbours.build(sim.particles.x, n, sim.capillary)
     np.testing.assert_allclose(sim.particles.a_pf.to_numpy()[:n], own, rtol=0, atol=1e-10 * np.abs(own).max())
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
+    """The pairwise force summed in the neighbour walk equals a brute-force NumPy sum of eq. 3 over all pairs for
+    liquid and body particles (liquid–liquid s_ll, liquid–solid s_sl, solid–solid 0), and is exactly 0 on fixed
+    walls, whose sum the walk skips (nothing reads it: the wall is a momentum sink, its pressure rows use the
+    liquid's a_pf)."""
+    from scipy.spatial.distance import cdist
+
+    from taichi_isph.simulation import Simulation
+
+    rng = np.random.default_rng(17 + dim)
+    dx, side = 1e-5, (24 if dim == 2 else 12)
+    n = 500 if dim == 2 else 1200
+    x = rng.uniform(0, side * dx, size=(n, dim)) + 7 * dx
+    kind = rng.choice(np.array([LIQUID, WALL, BODY], np.int32), size=n, p=[0.6, 0.25, 0.15])
+    p = SimParams(dim=dim, dx=dx, theta_deg=60.0, gravity=(0.0,) * dim, domain_hi=((side + 14) * dx,) * dim,
+                  periodic=(False,) * dim, domain_lo=(0.0,) * dim, neighbour_capacity=800)
+    sim = Simulation(p, x, kind)
+    sim.particles.a_pf.fill(1.0)  # stale values: the walk must overwrite every row, walls with 0
+    sim.neighbours.build(sim.particles.x, n, sim.capillary)
+    got = sim.particles.a_pf.to_numpy()[:n]
+
+    st = sim.capillary.strengths
+    prof = capillary.get_profile(p.profile)
+    r = cdist(x, x)
+    liquid = kind == LIQUID
+    s = np.where(liquid[:, None] & liquid[None, :], st.s_ll, np.where(liquid[:, None] | liquid[None, :], st.s_sl, 0.0))
+    q = r / p.rc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mag = np.where((r > 0) & (q < 1), s * prof.shape(np.minimum(q, 1.0)) / np.where(r > 0, r, 1.0), 0.0)
+    ref = np.einsum("ij,ijk->ik", mag, x[:, None, :] - x[None, :, :]) / p.mass
+    moving = kind != WALL
+    assert np.abs(ref[moving]).max() > 0
+    np.testing.assert_allclose(got[moving], ref[moving], rtol=0, atol=1e-9 * np.abs(ref[moving]).max())
+    assert not got[kind == WALL].any()
