@@ -253,6 +253,12 @@ class PairwiseForce:
         return self.ps.kind[i] != WALL
 
     @ti.func
+    def is_source(self, s):
+        """Whether the particle in cell-order slot s (``gather``) makes a passive (wall) row near it need its kernel
+        list: a liquid particle."""
+        return self.kind_sorted[s] == LIQUID
+
+    @ti.func
     def pair(self, i, s, r_ij, r2):
         """F_ij on particle i from the particle in cell-order slot s (``gather``); 0 beyond r_c and at r_ij = 0."""
         return self._pair(self.ps.kind[i], self.kind_sorted[s], r_ij, r2, self.s_ll[None], self.s_sl[None])

@@ -102,6 +102,8 @@ class NeighbourList:
         self.nn_kernel = ti.field(ti.i32, capacity)  # row i: nbr[row_start[i] : row_start[i] + nn_kernel[i]]
         self.nbr = ti.field(ti.i32, self.entries)
         self.max_count = ti.field(ti.i32, ())
+        self.cell_sources = ti.field(ti.i32, total)  # per cell: the pair's sources in it (``_lists``, passive rows)
+        self.source_start = ti.field(ti.i32, total + 1)
         blocks = max(capacity, total) // SCAN_BLOCK + 2
         self.block_sum = ti.field(ti.i32, blocks)  # scratch of the two-level scan (_scan_into)
         self.block_start = ti.field(ti.i32, blocks + 1)
@@ -284,6 +286,16 @@ class NeighbourList:
     @ti.func
     def trim(self, ci, fi, k, base, d2, inside, radius):
         """[start, end) of the k-th run (row ``row_of``: base, d2, inside) trimmed to ``radius`` (``segment``)."""
+        a, b, inside = self.trim_cells(ci, fi, k, base, d2, inside, radius)
+        start, end = 0, 0
+        if inside:  # the particle's own column along axis 0 is always kept
+            start, end = self.cell_start[a], self.cell_start[b]
+        return start, end
+
+    @ti.func
+    def trim_cells(self, ci, fi, k, base, d2, inside, radius):
+        """The cells [a, b) (linear indices, consecutive) of the k-th run trimmed to ``radius``, and whether the
+        run holds any (``trim`` maps them to slots of ``sorted``)."""
         second = k % self.runs_per_row
         r_walk = radius * (1.0 + 1e-4)
         lo, hi = ci[0], ci[0]
@@ -309,10 +321,7 @@ class NeighbourList:
                 inside = False
         else:
             lo, hi = ti.max(lo, 0), ti.min(hi, n0 - 1)
-        start, end = 0, 0
-        if inside:  # lo <= hi: the particle's own column along axis 0 is always kept
-            start, end = self.cell_start[base + lo], self.cell_start[base + hi + 1]
-        return start, end
+        return base + lo, base + hi + 1, inside
 
     @ti.func
     def row(self, i):
@@ -340,12 +349,23 @@ class NeighbourList:
         through ``sorted``, 3D 9.3e3 particles 38.1–38.4 ms, 2D 6.4e3 3.7–4.6 ms; the two loops 25.7–25.9 and
         2.4–3.3 ms; the row computed once for both trims (``row_of``) 24.3 and 2.3–3.3 ms. Neither loop branches on
         the distance: in a disordered packing whether a candidate is in range is a coin toss that the CPU
-        mispredicts (2026-12-17, one loop for both: 50.6 / 53.1 ms with branches, 41.4 / 44.0 ms without). A row
-        for which ``pair.acts_on(i)`` is false (fixed walls) skips the pair sum: one branch per run, not per pair."""
+        mispredicts (2026-12-17, one loop for both: 50.6 / 53.1 ms with branches, 41.4 / 44.0 ms without).
+        A *passive* row, for which ``pair.acts_on(i)`` is false (a fixed wall), skips the pair sum, and gets its
+        list only where a source (``pair.is_source``: a liquid particle) lies in the cells that its kernel-radius
+        walk would visit, found from the cells' source counts (``source_start``) without visiting a particle; else
+        it is left empty (nn_kernel 0). Exact: a wall with liquid inside 2h has it in those cells. Every reader of
+        a wall's row uses only its liquid neighbours (PPE wall rows, B = 0 between solids), except the wall's
+        kernel density, which is output only (pressure.py)."""
         rk2 = self.kernel_radius * self.kernel_radius
         outgrown = 0
         if ti.static(summed):
             pair.gather(self.sorted, n)
+            for c in range(self.total_cells):  # the cells' sources (pair.is_source: the liquid), for passive rows
+                m = 0
+                for s in range(self.cell_start[c], self.cell_start[c + 1]):
+                    m += ti.select(pair.is_source(s), 1, 0)
+                self.cell_sources[c] = m
+            self._scan_into(self.cell_sources, 0, self.source_start, self.total_cells)
         for i in range(n):
             xi = x[i]
             ci, fi = self.locate(xi)
@@ -353,10 +373,17 @@ class NeighbourList:
             room = self.row_start[i + 1] - start
             nk = 0
             acc = ti.Vector.zero(float, self.dim)
-            acts = True
+            acts, listed = True, True
             if ti.static(summed):
                 acts = pair.acts_on(i)  # no pair sum for a particle whose force nothing reads (a fixed wall)
-            for k in range(self.n_segments):
+                if not acts:  # a passive row is listed only when a source lies in its cells within the kernel radius
+                    listed = False
+                    for k in range(self.n_segments):
+                        base, d2, inside = self.row_of(ci, fi, k)
+                        a, b, ok = self.trim_cells(ci, fi, k, base, d2, inside, self.kernel_radius)
+                        if ok and self.source_start[b] > self.source_start[a]:
+                            listed = True
+            for k in range(self.n_segments if listed else 0):
                 base, d2, inside = self.row_of(ci, fi, k)
                 if ti.static(summed):
                     if acts:

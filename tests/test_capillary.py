@@ -164,7 +164,11 @@ def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
     n = 500 if dim == 2 else 1200
     x = rng.uniform(0, side * dx, size=(n, dim)) + 7 * dx
     kind = rng.choice(np.array([LIQUID, WALL, BODY], np.int32), size=n, p=[0.6, 0.25, 0.15])
-    p = SimParams(dim=dim, dx=dx, theta_deg=60.0, gravity=(0.0,) * dim, domain_hi=((side + 14) * dx,) * dim,
+    slab = rng.uniform(0, side * dx, size=(n // 4, dim)) + 7 * dx  # walls 1-9 dx beyond the cloud along axis 0
+    slab[:, 0] = rng.uniform((side + 8) * dx, (side + 16) * dx, size=len(slab))
+    x, kind = np.vstack([x, slab]), np.r_[kind, np.full(len(slab), WALL, np.int32)]
+    n_cloud, n = n, len(x)
+    p = SimParams(dim=dim, dx=dx, theta_deg=60.0, gravity=(0.0,) * dim, domain_hi=((side + 24) * dx,) * dim,
                   periodic=(False,) * dim, domain_lo=(0.0,) * dim, neighbour_capacity=800)
     sim = Simulation(p, x, kind)
     sim.particles.a_pf.fill(1.0)  # stale values: the walk must overwrite every row, walls with 0
@@ -184,3 +188,18 @@ def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
     assert np.abs(ref[moving]).max() > 0
     np.testing.assert_allclose(got[moving], ref[moving], rtol=0, atol=1e-9 * np.abs(ref[moving]).max())
     assert not got[kind == WALL].any()
+
+    # the kernel lists of the same walk: full rows for liquid and body particles; a wall's row full where a liquid
+    # particle lies within 2h, and full or empty elsewhere (full where liquid lies in the cells its walk would
+    # visit); its readers use only liquid neighbours
+    rows = sim.neighbours.to_numpy(n)
+    within = (r < 2 * p.h) & ~np.eye(n, dtype=bool)
+    near_liquid = (within & liquid[None, :]).any(axis=1)
+    wall = kind == WALL
+    empty = 0
+    for i in range(n):
+        got_i = sorted(rows[i].tolist())
+        if not (wall[i] and not near_liquid[i]) or got_i:
+            assert got_i == np.flatnonzero(within[i]).tolist(), (i, kind[i])
+        empty += not got_i and within[i].any()
+    assert near_liquid[wall].any() and empty > 0.2 * (len(x) - n_cloud)  # the far slab's rows are left empty
