@@ -253,9 +253,14 @@ class PairwiseForce:
         return self.ps.kind[i] != WALL
 
     @ti.func
+    def is_source_row(self, i):
+        """Whether particle i is a source (``is_source``): its row is summed and listed in full."""
+        return self.ps.kind[i] == LIQUID
+
+    @ti.func
     def is_source(self, s):
-        """Whether the particle in cell-order slot s (``gather``) makes a passive (wall) row near it need its kernel
-        list: a liquid particle."""
+        """Whether the particle in cell-order slot s (``gather``) makes a solid row near it need its pair sum and
+        kernel list: a liquid particle."""
         return self.kind_sorted[s] == LIQUID
 
     @ti.func

@@ -350,12 +350,14 @@ class NeighbourList:
         2.4–3.3 ms; the row computed once for both trims (``row_of``) 24.3 and 2.3–3.3 ms. Neither loop branches on
         the distance: in a disordered packing whether a candidate is in range is a coin toss that the CPU
         mispredicts (2026-12-17, one loop for both: 50.6 / 53.1 ms with branches, 41.4 / 44.0 ms without).
-        A *passive* row, for which ``pair.acts_on(i)`` is false (a fixed wall), skips the pair sum, and gets its
-        list only where a source (``pair.is_source``: a liquid particle) lies in the cells that its kernel-radius
-        walk would visit, found from the cells' source counts (``source_start``) without visiting a particle; else
-        it is left empty (nn_kernel 0). Exact: a wall with liquid inside 2h has it in those cells. Every reader of
-        a wall's row uses only its liquid neighbours (PPE wall rows, B = 0 between solids), except the wall's
-        kernel density, which is output only (pressure.py)."""
+        With ``summed``, a *solid* row (``pair.is_source_row(i)`` false: a wall or grain particle) is summed only
+        where a source (``pair.is_source``: a liquid particle) lies in the cells its pair walk would visit and
+        ``pair.acts_on(i)`` (not for a fixed wall, whose force nothing reads), and listed only where a source lies
+        in the cells of its kernel-radius walk; else its sum is 0 and its row empty (nn_kernel 0). The test reads
+        the cells' source counts (``source_start``), not a particle. Exact: solid–solid pairs carry no pairwise
+        force, and every reader of a solid row uses only its liquid neighbours (PPE wall rows, B = 0 between
+        solids; viscosity; the grain's pressure force), except the solid's kernel density, which is output only
+        (pressure.py). In the wetting and grain cases most particles are solid and far from the liquid."""
         rk2 = self.kernel_radius * self.kernel_radius
         outgrown = 0
         if ti.static(summed):
@@ -373,33 +375,36 @@ class NeighbourList:
             room = self.row_start[i + 1] - start
             nk = 0
             acc = ti.Vector.zero(float, self.dim)
-            acts, listed = True, True
+            summing, listed = True, True
             if ti.static(summed):
-                acts = pair.acts_on(i)  # no pair sum for a particle whose force nothing reads (a fixed wall)
-                if not acts:  # a passive row is listed only when a source lies in its cells within the kernel radius
-                    listed = False
+                if not pair.is_source_row(i):  # a solid row: its pair sum and list only near a source (docstring)
+                    near_pair, near_kernel = False, False
                     for k in range(self.n_segments):
                         base, d2, inside = self.row_of(ci, fi, k)
+                        a, b, ok = self.trim_cells(ci, fi, k, base, d2, inside, self.radius)
+                        near_pair = near_pair or (ok and self.source_start[b] > self.source_start[a])
                         a, b, ok = self.trim_cells(ci, fi, k, base, d2, inside, self.kernel_radius)
-                        if ok and self.source_start[b] > self.source_start[a]:
-                            listed = True
-            for k in range(self.n_segments if listed else 0):
+                        near_kernel = near_kernel or (ok and self.source_start[b] > self.source_start[a])
+                    summing = near_pair and pair.acts_on(i)
+                    listed = near_kernel
+            for k in range(self.n_segments if (summing or listed) else 0):
                 base, d2, inside = self.row_of(ci, fi, k)
                 if ti.static(summed):
-                    if acts:
+                    if summing:
                         c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.radius)
                         for s in range(c0, c1):
                             r_ij = self.disp_to_slot(xi, s)
                             acc += pair.pair(i, s, r_ij, r_ij.norm_sqr())  # 0 beyond its range and for i itself
-                c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.kernel_radius)
-                for s in range(c0, c1):
-                    j = self.sorted[s]
-                    r2 = self.disp_to_slot(xi, s).norm_sqr()
-                    if j != i:
-                        if ti.static(fill):
-                            if nk < room:
-                                self.nbr[start + nk] = j  # kept only if inside: nk moves on only then
-                        nk += ti.select(r2 < rk2, 1, 0)
+                if listed:
+                    c0, c1 = self.trim(ci, fi, k, base, d2, inside, self.kernel_radius)
+                    for s in range(c0, c1):
+                        j = self.sorted[s]
+                        r2 = self.disp_to_slot(xi, s).norm_sqr()
+                        if j != i:
+                            if ti.static(fill):
+                                if nk < room:
+                                    self.nbr[start + nk] = j  # kept only if inside: nk moves on only then
+                            nk += ti.select(r2 < rk2, 1, 0)
             self.nn_kernel[i] = nk
             ti.atomic_max(self.max_count[None], nk)
             if ti.static(fill):

@@ -153,16 +153,16 @@ class PressureProjection:
     @ti.func
     def _solid_density(self, i):
         """Kernel-summation density ρ_i = Σ_j m W_ij (all kinds) of a solid particle (output only; a liquid row
-        sums its own in ``_assemble``'s row loop, where it enters the density-invariance term). A fixed wall with
-        an empty row, i.e. with no liquid within 2h (its list is not built then: neighbours.py, ``_lists``), reads
-        ρ0."""
+        sums its own in ``_assemble``'s row loop, where it enters the density-invariance term). A solid particle
+        with an empty row, i.e. with no liquid within 2h (its list is not built then: neighbours.py, ``_lists``),
+        reads ρ0."""
         x = ti.static(self.ps.x)
         nb = self.nb
         s = self.mass * kernels.w(0.0, self.h, self.a_d)
         k0, k1 = nb.row(i)
         for k in range(k0, k1):
             s += self.mass * kernels.w(nb.disp(x[i], x[nb.nbr[k]]).norm(), self.h, self.a_d)
-        if k1 == k0 and self.ps.kind[i] == WALL:
+        if k1 == k0:
             s = self.rho0
         self.ps.rho[i] = s
 

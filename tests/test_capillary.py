@@ -154,7 +154,7 @@ def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
     """The pairwise force summed in the neighbour walk equals a brute-force NumPy sum of eq. 3 over all pairs for
     liquid and body particles (liquid–liquid s_ll, liquid–solid s_sl, solid–solid 0), and is exactly 0 on fixed
     walls, whose sum the walk skips (nothing reads it: the wall is a momentum sink, its pressure rows use the
-    liquid's a_pf)."""
+    liquid's a_pf). Solid rows far from the liquid are skipped too (their sum is 0, their list left empty)."""
     from scipy.spatial.distance import cdist
 
     from taichi_isph.simulation import Simulation
@@ -164,9 +164,10 @@ def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
     n = 500 if dim == 2 else 1200
     x = rng.uniform(0, side * dx, size=(n, dim)) + 7 * dx
     kind = rng.choice(np.array([LIQUID, WALL, BODY], np.int32), size=n, p=[0.6, 0.25, 0.15])
-    slab = rng.uniform(0, side * dx, size=(n // 4, dim)) + 7 * dx  # walls 1-9 dx beyond the cloud along axis 0
+    slab = rng.uniform(0, side * dx, size=(n // 4, dim)) + 7 * dx  # solids 1-9 dx beyond the cloud along axis 0
     slab[:, 0] = rng.uniform((side + 8) * dx, (side + 16) * dx, size=len(slab))
-    x, kind = np.vstack([x, slab]), np.r_[kind, np.full(len(slab), WALL, np.int32)]
+    x = np.vstack([x, slab])
+    kind = np.r_[kind, rng.choice(np.array([WALL, BODY], np.int32), size=len(slab), p=[0.7, 0.3])]
     n_cloud, n = n, len(x)
     p = SimParams(dim=dim, dx=dx, theta_deg=60.0, gravity=(0.0,) * dim, domain_hi=((side + 24) * dx,) * dim,
                   periodic=(False,) * dim, domain_lo=(0.0,) * dim, neighbour_capacity=800)
@@ -189,17 +190,16 @@ def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
     np.testing.assert_allclose(got[moving], ref[moving], rtol=0, atol=1e-9 * np.abs(ref[moving]).max())
     assert not got[kind == WALL].any()
 
-    # the kernel lists of the same walk: full rows for liquid and body particles; a wall's row full where a liquid
-    # particle lies within 2h, and full or empty elsewhere (full where liquid lies in the cells its walk would
-    # visit); its readers use only liquid neighbours
+    # the kernel lists of the same walk: full rows for liquid particles; a solid's row full where a liquid particle
+    # lies within 2h, and full or empty elsewhere (full where liquid lies in the cells its walk would visit); its
+    # readers use only liquid neighbours
     rows = sim.neighbours.to_numpy(n)
     within = (r < 2 * p.h) & ~np.eye(n, dtype=bool)
     near_liquid = (within & liquid[None, :]).any(axis=1)
-    wall = kind == WALL
     empty = 0
     for i in range(n):
         got_i = sorted(rows[i].tolist())
-        if not (wall[i] and not near_liquid[i]) or got_i:
+        if liquid[i] or near_liquid[i] or got_i:
             assert got_i == np.flatnonzero(within[i]).tolist(), (i, kind[i])
         empty += not got_i and within[i].any()
-    assert near_liquid[wall].any() and empty > 0.2 * (len(x) - n_cloud)  # the far slab's rows are left empty
+    assert near_liquid[~liquid].any() and empty > 0.2 * (len(x) - n_cloud)  # the far slab's rows are left empty

@@ -192,7 +192,11 @@ def build(p: Params):
         Grain(tuple(c_dry), R, p.grain_density, fixed=True, region=facing(c_dry, -e)),
     ]
     bodies = RigidBodies(grains, restitution=p.e_dry, approach_speed=p.v0, max_overlap=0.01)
-    pad = 40.0 * R  # room for the rebound and the satellites (empty cells cost nothing)
+    # room for the rebound and the satellites: a grain diameter plus the distance v0 t_max that the faster grain
+    # or a satellite (capillary speeds √(σ/ρR_drop) ≈ 3 m/s < v0) can travel. A particle beyond it is still found
+    # (clamped into the edge cells), but the cell grid costs per cell, empty or not: at 40 R (until 2026-12-21)
+    # the ci grid held 3.8e7 cells (1,900 per particle) and its passes took half of every step
+    pad = 2.0 * R + p.v0 * p.t_max
     lo = (c_dry[0] - pad, -pad, -pad)
     hi = (pad, pad, pad)
     params = _sim_params(p, lo, hi)
