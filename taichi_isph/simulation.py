@@ -7,6 +7,7 @@ import json
 import math
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +30,9 @@ DT_COLLAPSE = 1e-3
 # The cell grid's size guard: a cell costs 12 bytes and three passes of the counting sort, nothing in the walk
 # (runs of cells); the wet collision's box around two grain shells would need 1.5e4 cells of r_c/2 per particle.
 MAX_CELLS_PER_PARTICLE = 8
+# Above this even at reach 1 the Simulation warns: the sort's passes over the cells then cost ≈ 10 % of a step or
+# more (measured 2026-12-21: at 1,900 cells per particle, the wet collision's box of 40 R, they took half of it).
+SPARSE_CELLS_PER_PARTICLE = 100
 
 
 class SimulationBlewUp(RuntimeError):
@@ -71,6 +75,13 @@ class Simulation:
         # grid would hold more than MAX_CELLS_PER_PARTICLE cells per particle (a sparse domain)
         reach = next((r for r in ((3, 2) if d == 3 else (2,)) if NeighbourList.grid_cells(
             params.domain_lo, params.domain_hi, radius, r) <= MAX_CELLS_PER_PARTICLE * capacity), 1)
+        cells = NeighbourList.grid_cells(params.domain_lo, params.domain_hi, radius, reach)
+        if cells > SPARSE_CELLS_PER_PARTICLE * capacity:
+            warnings.warn(
+                f"sparse domain: the cell grid holds {cells:.3g} cells ({cells / capacity:.0f} per particle; "
+                f"<= {SPARSE_CELLS_PER_PARTICLE} keeps it cheap) even with cells of the full interaction range "
+                f"{radius:.3g} m, and every step passes over each cell: shrink domain_lo/domain_hi to where the "
+                f"particles can go (one outside is still found, in the edge cells)", stacklevel=2)
         self.neighbours = NeighbourList(
             d, capacity, params.domain_lo, params.domain_hi, params.periodic, radius=radius,
             kernel_radius=2.0 * params.h, neighbour_capacity=k_cap, reach=reach, deterministic=runtime.on_cpu())

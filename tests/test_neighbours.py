@@ -123,3 +123,28 @@ def test_two_level_scans_match_numpy(ti_cpu):
     rows = nl.nn_kernel.to_numpy()[:n] + nl.slack
     assert np.array_equal(nl.row_start.to_numpy()[: n + 1], np.r_[0, np.cumsum(rows)])
     assert nl.used == rows.sum()
+
+
+def test_sparse_domain_warns_with_the_cells_per_particle(ti_cpu):
+    """A Simulation whose box would hold many cells per particle even with cells of the full interaction range
+    warns, naming the count (each step passes over every cell: the wet collision's box of 40 R held 1,900 per
+    particle until 2026-12-21); a snug box does not."""
+    import warnings
+
+    from taichi_isph import geometry
+    from taichi_isph.params import SimParams
+    from taichi_isph.particles import LIQUID
+    from taichi_isph.simulation import Simulation
+
+    dx = 1e-5
+    x = geometry.ball((0.0, 0.0, 0.0), 5 * dx, dx)
+    kind = np.full(len(x), LIQUID, np.int32)
+    sparse = SimParams(dim=3, dx=dx, gravity=(0.0, 0.0, 0.0), domain_lo=(-400 * dx,) * 3, domain_hi=(400 * dx,) * 3,
+                       periodic=(False,) * 3)
+    with pytest.warns(UserWarning, match=r"sparse domain: the cell grid holds .* per particle"):
+        Simulation(sparse, x, kind)
+    snug = SimParams(dim=3, dx=dx, gravity=(0.0, 0.0, 0.0), domain_lo=(-12 * dx,) * 3, domain_hi=(12 * dx,) * 3,
+                     periodic=(False,) * 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Simulation(snug, x, kind)
