@@ -22,10 +22,12 @@ class Particles:
     x     position [m]                  v      velocity [m/s] (walls: wall velocity)
     v0    velocity at the start of the step [m/s]
     a     non-pressure acceleration [m/s²] (viscous + pairwise + gravity)
-    a_pf  pairwise-force acceleration alone [m/s²] (enters the wall-pressure extrapolation)
+    a_pf  pairwise-force acceleration alone [m/s²] (enters the wall-pressure extrapolation; 0 on fixed walls and on
+          solids with no liquid within r_c, whose sums are skipped: neighbours.py, ``_lists``)
     a_w   acceleration of a solid particle [m/s²] (0 for fixed walls; rigid grains: set by rigid.py;
           enters the wall-pressure extrapolation)
-    p     pressure [Pa]                 rho    kernel-summation density [kg/m³]
+    p     pressure [Pa]                 rho    kernel-summation density [kg/m³] (ρ0 on a solid with no liquid
+                                               within 2h: its neighbour row is not built)
     kind  LIQUID / WALL / BODY          body   rigid-body id (−1 if none)
     ids   the particle's index in the arrays it was created from (``set``): the storage order changes
           when the Simulation sorts the particles by cell (``permute``); ``to_numpy`` returns that order
