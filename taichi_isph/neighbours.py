@@ -100,6 +100,9 @@ class NeighbourList:
         self.x_sorted = ti.Vector.field(dim, float, capacity, layout=ti.Layout.SOA)
         self.row_start = ti.field(ti.i32, capacity + 1)
         self.nn_kernel = ti.field(ti.i32, capacity)  # row i: nbr[row_start[i] : row_start[i] + nn_kernel[i]]
+        # the room each row is planned with at the next build (plus the slack): its count, or for a solid row left
+        # empty (``_lists``) the room of a full one, so that it fills in one pass when the liquid reaches it
+        self.room = ti.field(ti.i32, capacity)
         self.nbr = ti.field(ti.i32, self.entries)
         self.max_count = ti.field(ti.i32, ())
         self.cell_sources = ti.field(ti.i32, total)  # per cell: the pair's sources in it (``_lists``, passive rows)
@@ -211,7 +214,7 @@ class NeighbourList:
                 self.sorted[slot] = i
         for s in range(n):
             self.x_sorted[s] = x[self.sorted[s]]
-        return self._scan_into(self.nn_kernel, slack, self.row_start, n)
+        return self._scan_into(self.room, slack, self.row_start, n)
 
     @ti.func
     def _scan_into(self, count: ti.template(), add, start: ti.template(), m):
@@ -331,8 +334,8 @@ class NeighbourList:
 
     @ti.kernel
     def _plan(self, n: ti.i32, slack: ti.i32) -> ti.i32:
-        """Row starts from the counts in ``nn_kernel`` plus ``slack`` each; returns the entries needed."""
-        return self._scan_into(self.nn_kernel, slack, self.row_start, n)
+        """Row starts from the rooms in ``room`` plus ``slack`` each; returns the entries needed."""
+        return self._scan_into(self.room, slack, self.row_start, n)
 
     @ti.kernel
     def _lists(self, x: ti.template(), n: ti.i32, fill: ti.template(), summed: ti.template(),
@@ -406,6 +409,7 @@ class NeighbourList:
                                     self.nbr[start + nk] = j  # kept only if inside: nk moves on only then
                             nk += ti.select(r2 < rk2, 1, 0)
             self.nn_kernel[i] = nk
+            self.room[i] = nk if listed else self.neighbour_capacity - self.slack
             ti.atomic_max(self.max_count[None], nk)
             if ti.static(fill):
                 if nk > room:

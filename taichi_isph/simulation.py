@@ -138,7 +138,7 @@ class Simulation:
                 self._order = ti.field(ti.i32, self.particles.capacity)
             self._order_keeping_bodies(n, self._order)
             order = self._order
-        self.particles.permute(order, n, extra=(nb.nn_kernel,))
+        self.particles.permute(order, n, extra=(nb.nn_kernel, nb.room))
 
     @ti.kernel
     def _order_keeping_bodies(self, n: ti.i32, order: ti.template()):
