@@ -105,7 +105,7 @@ class NeighbourList:
         self.room = ti.field(ti.i32, capacity)
         self.nbr = ti.field(ti.i32, self.entries)
         self.max_count = ti.field(ti.i32, ())
-        self.cell_sources = ti.field(ti.i32, total)  # per cell: the pair's sources in it (``_lists``, passive rows)
+        self.cell_sources = ti.field(ti.i32, total)  # per cell: the pair's sources in it (``_lists``, solid rows)
         self.source_start = ti.field(ti.i32, total + 1)
         blocks = max(capacity, total) // SCAN_BLOCK + 2
         self.block_sum = ti.field(ti.i32, blocks)  # scratch of the two-level scan (_scan_into)
@@ -365,7 +365,7 @@ class NeighbourList:
         outgrown = 0
         if ti.static(summed):
             pair.gather(self.sorted, n)
-            for c in range(self.total_cells):  # the cells' sources (pair.is_source: the liquid), for passive rows
+            for c in range(self.total_cells):  # the cells' sources (pair.is_source: the liquid), for solid rows
                 m = 0
                 for s in range(self.cell_start[c], self.cell_start[c + 1]):
                     m += ti.select(pair.is_source(s), 1, 0)

@@ -28,7 +28,8 @@ from .viscosity import VISCOSITY_MODELS
 # 5e-14 s in 60 steps, then ran 2000 steps of garbage before a NaN stopped it).
 DT_COLLAPSE = 1e-3
 # The cell grid's size guard: a cell costs 12 bytes and three passes of the counting sort, nothing in the walk
-# (runs of cells); the wet collision's box around two grain shells would need 1.5e4 cells of r_c/2 per particle.
+# (runs of cells), plus one pass of the solid-row test (neighbours.py, ``_lists``); the wet collision's box of 40 R
+# around two grain shells (until 2026-12-21) would have needed 1.5e4 cells of r_c/2 per particle.
 MAX_CELLS_PER_PARTICLE = 8
 # Above this even at reach 1 the Simulation warns: the sort's passes over the cells then cost ≈ 10 % of a step or
 # more (measured 2026-12-21: at 1,900 cells per particle, the wet collision's box of 40 R, they took half of it).
