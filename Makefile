@@ -29,11 +29,14 @@ $(VENV)/.pysph-installed: $(VENV)/.installed
 
 bench-pysph: $(VENV)/.pysph-installed
 
+# pytest-xdist: JOBS test processes, one test file each at a time (its module fixtures, e.g. the ci ensemble, run
+# once), one Taichi thread each (tests/conftest.py). One process left a core idle: the small kernels are
+# launch-bound and gained nothing from a second thread.
 test: venv            ## unit tests + smoke tier + ci-tier validation (CPU)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(JOBS) --dist loadfile
 
 test-fast: venv       ## unit tests only
-	$(PY) -m pytest -q -m "not slow and not validation"
+	$(PY) -m pytest -q -n $(JOBS) --dist loadfile -m "not slow and not validation"
 
 lint: venv
 	$(VENV)/bin/ruff check taichi_isph validation reproduce reports tests bench tools

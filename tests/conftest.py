@@ -1,8 +1,17 @@
-"""One Taichi runtime per test module: CPU, f64 (the validation precision)."""
+"""One Taichi runtime per test module: CPU, f64 (the validation precision).
+
+Under pytest-xdist (``make test`` runs ``-n JOBS``) each test process takes its share of the cores as Taichi
+threads (one each on a 2-core machine), unless ``TAICHI_ISPH_THREADS`` says otherwise."""
+
+import os
 
 import pytest
 
 from taichi_isph import runtime
+
+_workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+if _workers > 1 and "TAICHI_ISPH_THREADS" not in os.environ:
+    os.environ["TAICHI_ISPH_THREADS"] = str(max(1, (os.cpu_count() or 1) // _workers))
 
 runtime.init("cpu", "f64")
 
