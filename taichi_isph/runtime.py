@@ -6,10 +6,14 @@ ARCHES = ("cpu", "gpu")
 PRECISIONS = ("f32", "f64")
 
 
-def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, quiet: bool = True) -> str:
+def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, quiet: bool = True,
+         serial_loops: bool | None = None) -> str:
     """``ti.init`` with the engine's conventions; returns the backend Taichi started on (e.g. "x64",
     "cuda"). ``gpu`` picks CUDA/Vulkan/Metal as Taichi finds them and raises RuntimeError if Taichi
-    fell back to the CPU (a result labelled gpu must have run on one)."""
+    fell back to the CPU (a result labelled gpu must have run on one).
+
+    ``serial_loops`` (CPU only; default: on with one thread): every loop of every kernel compiled from now on
+    runs on the calling thread (``serialize_loops``)."""
     if arch not in ARCHES:
         raise ValueError(f"arch={arch!r} not allowed; allowed: {list(ARCHES)}")
     if precision not in PRECISIONS:
@@ -20,6 +24,7 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, 
     if arch == "cpu":
         threads = threads or int(os.environ.get("TAICHI_ISPH_THREADS", "0")) or os.cpu_count() or 1
         kw["cpu_max_num_threads"] = threads
+    serialize_loops(arch == "cpu" and (threads == 1 if serial_loops is None else serial_loops))
     ti.init(arch=ti.cpu if arch == "cpu" else ti.gpu,
             default_fp=ti.f64 if precision == "f64" else ti.f32,
             random_seed=0, log_level=ti.WARN if quiet else ti.INFO, **kw)
@@ -35,3 +40,45 @@ def on_cpu() -> bool:
     import taichi as ti
 
     return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+
+
+_SERIAL = {"on": False, "patched": False}
+
+
+def serialize_loops(on: bool) -> None:
+    """Compile every top-level loop as a serial task (as ``ti.loop_config(serialize=True)`` would) from now on.
+
+    Why: Taichi's CPU backend hands every parallel loop to its thread pool and waits for it on a condition
+    variable, even with one thread: ≈ 100 µs per loop on this project's 2-core VMs against ≈ 1 µs run inline
+    (bench/README.md, the optimisation log), and a step has ~40 loops. A one-thread run (every validation worker,
+    a sweep of one-thread processes) gains nothing from the pool. The results are bit-identical: one thread runs
+    a parallel loop's blocks in order too. Done by wrapping Taichi's for-loop builder (taichi 1.7's
+    ``ASTTransformer.build_For``), because a directive before each of the engine's loops would be one more line
+    per loop; where that internal is missing it warns and leaves the loops parallel."""
+    _SERIAL["on"] = bool(on)
+    if not on or _SERIAL["patched"]:
+        return
+    try:
+        from taichi.lang import misc
+        from taichi.lang.ast.ast_transformer import ASTTransformer
+
+        build_for = ASTTransformer.build_For
+    except (ImportError, AttributeError) as e:  # another Taichi's internals
+        import warnings
+
+        warnings.warn(f"serial loops not available with this Taichi ({e}); loops stay parallel", stacklevel=2)
+        return
+
+    def build_for_serial(ctx, node):
+        # a ti.static loop is unrolled, not a loop: the directive then goes to the next real loop, serial too
+        if _SERIAL["on"] and ASTTransformer.get_decorator(ctx, node.iter) != "static":
+            misc._serialize()
+        return build_for(ctx, node)
+
+    ASTTransformer.build_For = staticmethod(build_for_serial)
+    _SERIAL["patched"] = True
+
+
+def loops_serial() -> bool:
+    """Whether kernels compiled now get serial loops (``serialize_loops``)."""
+    return _SERIAL["on"]
