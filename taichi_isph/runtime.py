@@ -58,6 +58,8 @@ def serialize_loops(on: bool) -> None:
     _SERIAL["on"] = bool(on)
     if not on or _SERIAL["patched"]:
         return
+    import ast
+
     try:
         from taichi.lang import misc
         from taichi.lang.ast.ast_transformer import ASTTransformer
@@ -70,9 +72,15 @@ def serialize_loops(on: bool) -> None:
         return
 
     def build_for_serial(ctx, node):
-        # a ti.static loop is unrolled, not a loop: the directive then goes to the next real loop, serial too
-        if _SERIAL["on"] and ASTTransformer.get_decorator(ctx, node.iter) != "static":
-            misc._serialize()
+        # range and ndrange loops only, as build_For tells them apart: a ti.static loop is unrolled, and Taichi
+        # cannot serialize a struct-for (a loop over a field's cells; it warns and runs it in parallel)
+        if _SERIAL["on"]:
+            kind = ASTTransformer.get_decorator(ctx, node.iter)
+            inner = ASTTransformer.get_decorator(ctx, node.iter.args[0]) if kind and len(node.iter.args) == 1 else ""
+            is_range = isinstance(node.iter, ast.Call) and isinstance(node.iter.func, ast.Name) \
+                and node.iter.func.id == "range"
+            if kind == "ndrange" or (kind == "grouped" and inner == "ndrange") or (kind == "" and is_range):
+                misc._serialize()
         return build_for(ctx, node)
 
     ASTTransformer.build_For = staticmethod(build_for_serial)
