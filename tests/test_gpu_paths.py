@@ -4,12 +4,21 @@ PPE solved by one launch of parallel loops per CG iteration (never the serial ke
 coarse levels one kernel each (never the serial coarse cycle, never inside the CG iteration's kernel). With
 ``on_cpu`` patched to False these paths run here and must give the physics of the CPU paths: the same
 pressures and motion to the CG tolerance (cg_tol = 1e-4); they need not agree to the bit (sums may run in other
-orders), though at these sizes on 2 threads they do."""
+orders), though at these sizes on 2 threads they do. Two threads and parallel loops here, whatever the test
+process's share of the cores: one thread would compile every loop serial (``runtime.serialize_loops``), and the
+atomic scatter would then never run concurrently."""
 
 import numpy as np
 import pytest
 
 from taichi_isph import runtime, scenarios
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _parallel_runtime():
+    """After conftest's runtime of this module: two threads, parallel loops."""
+    runtime.init("cpu", "f64", threads=2, serial_loops=False)
+    yield
 
 
 def _both(monkeypatch, build, steps):
