@@ -12,8 +12,8 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, 
     "cuda"). ``gpu`` picks CUDA/Vulkan/Metal as Taichi finds them and raises RuntimeError if Taichi
     fell back to the CPU (a result labelled gpu must have run on one).
 
-    ``serial_loops`` (CPU only; default: on with one thread): every loop of every kernel compiled from now on
-    runs on the calling thread (``serialize_loops``)."""
+    ``serial_loops`` (CPU only; default: on with one thread): every range and ndrange loop of the kernels
+    compiled from now on runs on the calling thread (``serialize_loops``)."""
     if arch not in ARCHES:
         raise ValueError(f"arch={arch!r} not allowed; allowed: {list(ARCHES)}")
     if precision not in PRECISIONS:
@@ -34,6 +34,11 @@ def init(arch: str = "cpu", precision: str = "f64", threads: int | None = None, 
     return backend
 
 
+def threads_per_process(processes: int) -> int:
+    """The CPU threads each of ``processes`` concurrent processes may use: its share of the cores, at least 1."""
+    return max(1, (os.cpu_count() or 1) // processes)
+
+
 def on_cpu() -> bool:
     """Whether the initialised Taichi runs on a CPU backend: there serial tasks pay (a thread pool's dispatch
     costs more than a small loop) and are deterministic; on a GPU a serial task is one thread."""
@@ -46,15 +51,17 @@ _SERIAL = {"on": False, "patched": False}
 
 
 def serialize_loops(on: bool) -> None:
-    """Compile every top-level loop as a serial task (as ``ti.loop_config(serialize=True)`` would) from now on.
+    """Compile every range and ndrange loop as a serial task (as ``ti.loop_config(serialize=True)`` would) from
+    now on.
 
     Why: Taichi's CPU backend hands every parallel loop to its thread pool and waits for it on a condition
-    variable, even with one thread: ≈ 100 µs per loop on this project's 2-core VMs against ≈ 1 µs run inline
-    (bench/README.md, the optimisation log), and a step has ~40 loops. A one-thread run (every validation worker,
-    a sweep of one-thread processes) gains nothing from the pool. The results are bit-identical: one thread runs
-    a parallel loop's blocks in order too. Done by wrapping Taichi's for-loop builder (taichi 1.7's
-    ``ASTTransformer.build_For``), because a directive before each of the engine's loops would be one more line
-    per loop; where that internal is missing it warns and leaves the loops parallel."""
+    variable, even with one thread: ≈ 100 µs per loop on this project's 2-core VMs, where four loops serialized
+    in one kernel cost no more than its launch (bench/README.md, the optimisation log), and a step has ~40
+    loops. A one-thread run (every validation worker, a sweep of one-thread processes) gains nothing from the
+    pool. The results are bit-identical: one thread runs a parallel loop's blocks in order too. Done by wrapping
+    Taichi's for-loop builder (taichi 1.7's ``ASTTransformer.build_For``), because a directive before each of
+    the engine's loops would be one more line per loop; where that internal is missing it warns and leaves the
+    loops parallel."""
     _SERIAL["on"] = bool(on)
     if not on or _SERIAL["patched"]:
         return

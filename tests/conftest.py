@@ -11,7 +11,7 @@ from taichi_isph import runtime
 
 _workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
 if _workers > 1 and "TAICHI_ISPH_THREADS" not in os.environ:
-    os.environ["TAICHI_ISPH_THREADS"] = str(max(1, (os.cpu_count() or 1) // _workers))
+    os.environ["TAICHI_ISPH_THREADS"] = str(runtime.threads_per_process(_workers))
 
 runtime.init("cpu", "f64")
 

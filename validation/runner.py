@@ -38,6 +38,8 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
+from taichi_isph.runtime import threads_per_process
+
 from . import protocol, registry, runtime
 from .atomic import atomic_write_json, atomic_write_text
 
@@ -512,7 +514,7 @@ def execute(
         else:
             todo += rs
     if threads is None and arch == "cpu":
-        threads = max(1, (os.cpu_count() or 1) // jobs)
+        threads = threads_per_process(jobs)
     ctx = multiprocessing.get_context("spawn")
     pending = {key: len(rs) for key, rs in groups.items() if key not in outcomes}
     done: dict[tuple[str, str], list[dict]] = {key: [] for key in pending}
