@@ -61,6 +61,7 @@ class Simulation:
         if not np.any(kind == LIQUID):
             raise ValueError("no liquid particle; allowed: at least one particle of kind LIQUID")
         capacity = params.capacity or len(x)
+        runtime.compile_for(capacity)                      # the loops' serial/parallel choice for its kernels
         self.particles = Particles(d, capacity)
         self.particles.set(x, kind, v=v, body=body, p=p, ids=ids)
         self._order = None  # scratch of sort_by_cell when rigid-body particles hold their slots
