@@ -55,8 +55,9 @@ def on_cpu() -> bool:
 
 SERIAL_MODES = ("all", "light", "none")
 # Below this many particles "light" serializes every loop. Measured at 2 threads (2026-12-23, the peer table's 2D
-# square drop, ms per step, all serial / light / all parallel): 1,600: 3.0–3.1 / 3.4–4.4 / 4.8–6.5; 6,400:
-# 10.9–11.0 / 9.1–12.9 / 9.3–9.8; 25,600: 55–57 / 33–39 / 33–36. With more threads the crossover lies lower.
+# square drop, ms per step, all serial / light / all parallel): 1,600: 3.0–3.1 / 3.4–4.4 / 3.9–6.5; 6,400:
+# 10.9–11.0 / 9.1–12.9 / 9.3–14.5; 25,600: 55–57 / 33–39 / 33–36 (bench/README.md). With more threads the
+# crossover may lie lower (not measured: this machine has two cores).
 SERIAL_BELOW = 8000
 _SERIAL = {"mode": "none", "patched": False, "particles": None}
 _LOOPY: dict[str, tuple[set, set]] = {}  # source file -> (functions with a runtime loop, (function, callee) pairs)
