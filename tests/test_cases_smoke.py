@@ -36,9 +36,10 @@ CI_TIMEOUT_S = 1500.0
 # `python -m validation contact_angle capillary_rise --tier ci --jobs 2` at f66c10c; docs/measurements.md). The rise
 # moves by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured on 2026-12-14), and
 # the summation order also changes with the machine (the rise runs read up to 1 % apart on two machines, the contact
-# angles the same to the printed digits). No mark is non-strict now (XFAIL_NOT_STRICT): the rise misses lie ≥ 1.5 % of
-# h̄ beyond the tolerance, more than the machines differ, and the contact angles agree between machines. Remove an
-# entry when it passes.
+# angles the same to the printed digits). The rise's mean heights miss by ≥ 1.5 % of h̄ beyond the tolerance, more than
+# the machines differ, and the contact angles agree between machines: strict. One mark is non-strict
+# (XFAIL_NOT_STRICT): the 0.50 mm outer meniscus lies at the tolerance's edge and passes or misses with the machine.
+# Remove an entry when it passes.
 _CA = "ci run 2026-12-21 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
 _RISE = "ci run 2026-12-21 (CPU f64, jobs=2, wetting map)"
 _GAP = ("; the same runs' outer menisci read 25.5 / 25.7 / 29.1° for the map's 30°: the map, measured on bridges "
@@ -54,6 +55,10 @@ XFAIL: dict[str, str] = {
     "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.245 mm vs 3.046 mm (+6.5 %), tolerance ±5 %{_GAP}",
     "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.193 mm vs 2.031 mm (+8.0 %), tolerance ±5 %{_GAP}",
     "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.628 mm vs 1.523 mm (+6.9 %), tolerance ±5 %{_GAP}",
+    "capillary_rise/w=0.50mm/theta_outer_meniscus": (
+        "measured 24.43° vs 30.0°, tolerance ±5°, on the AMD EPYC of 2026-12-23 (the clean-clone CI at a410288 and "
+        "the run at 83e6669 alike, to the bit), 25.5° (a pass) on the machine of the ci run of 2026-12-21: the "
+        "summation order differs between machines, and this angle lies at the tolerance's edge (non-strict)"),
     "laplace/2d/sigma_ratio": "ci run 2026-12-21 (CPU f64): measured σ_eff/σ = 0.826 over R = 10, 15, 21, 24, 28 dx "
                               "(1.011 over 21–28 dx), tolerance ±0.03: R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and "
                               "0.98 σ at 15 dx; at R = 10 dx the drop has no flat bulk and its centre pressure "
@@ -65,7 +70,7 @@ XFAIL: dict[str, str] = {
                               "oscillation 0.60–0.65 (now 1.13 at R = 14 dx; docs/measurements.md, the 3D σ "
                               "calibration)",
 }
-XFAIL_NOT_STRICT: set[str] = set()
+XFAIL_NOT_STRICT: set[str] = {"capillary_rise/w=0.50mm/theta_outer_meniscus"}
 
 
 def _all_cases() -> list[str]:
