@@ -61,7 +61,7 @@ SERIAL_MODES = ("all", "light", "none")
 SERIAL_BELOW = 8000
 _SERIAL = {"mode": "none", "patched": False, "particles": None}
 _LOOPY: dict[str, tuple[set, set]] = {}  # source file -> (functions with a runtime loop, (function, callee) pairs)
-_LOOPY_NAMES: dict[int, set] = {}       # files scanned -> _loopy_names() over them
+_LOOPY_NAMES: set = set()                # _loopy_names() over the files in _LOOPY, updated by _scan
 _ENGINE_FILES = tuple(sorted(str(q) for q in Path(__file__).parent.glob("*.py")))
 
 
@@ -174,21 +174,18 @@ def _scan(path: str) -> None:
                 looping.add(fn.name)
             edges.update((fn.name, c) for c in calls)
     _LOOPY[path] = (looping, edges)
+    _LOOPY_NAMES.clear()
+    _LOOPY_NAMES.update(_loopy_names())
 
 
 def _loopy_names() -> set:
     """Names of the functions (in every scanned file) that run a loop, themselves or through what they call:
     a call by such a name counts as an inner loop. A name shared with a loop-free function errs towards the
     thread pool, i.e. towards Taichi's own default."""
-    cached = _LOOPY_NAMES.get(len(_LOOPY))
-    if cached is not None:
-        return cached
     looping = set().union(*(lp for lp, _ in _LOOPY.values()))
     edges = set().union(*(e for _, e in _LOOPY.values()))
     while more := {f for f, c in edges if c in looping} - looping:
         looping |= more
-    _LOOPY_NAMES.clear()
-    _LOOPY_NAMES[len(_LOOPY)] = looping
     return looping
 
 
@@ -199,4 +196,4 @@ def _is_heavy(node: ast.For, path: str | None) -> bool:
         if p:
             _scan(p)
     loop, calls = _runtime_loop_or_calls(node.body)
-    return loop or bool(calls & _loopy_names())
+    return loop or bool(calls & _LOOPY_NAMES)
