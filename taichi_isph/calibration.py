@@ -1,10 +1,16 @@
-"""Measured surface tension: the Laplace slope of static drops (physics.md §3, §10–11).
+"""Measured surface tension: the Laplace slope of static drops and bubbles, and the planar σ (physics.md §3, §10–11).
 
 The pairwise force adds a uniform cohesive bulk pressure, so the solved centre pressure of a drop is
-p_c = P0 + c σ_eff / R (c = 1 in 2D, 2 in 3D) with P0 ≈ −P_v ≫ σ/R. Only the *slope* against the
-curvature carries σ: fit p_c over several radii, σ_eff = slope / c. With the strengths computed for
-κ = 1 (mean-field), κ = σ_eff / σ is the calibration factor stored in ``calibration.json`` and read by
-``capillary.calibration_factor``.
+p_c = P0 + c σ_eff / R (c = 1 in 2D, 2 in 3D) with P0 ≈ −P_v ≫ σ/R, and the liquid around a bubble (a void)
+is at P0 − c σ_eff / R. Only the *slope* against the signed curvature carries σ: fit p over several radii,
+σ_eff = slope / c. With the strengths computed for κ = 1 (mean-field), κ = σ_eff / σ is the calibration factor
+stored in ``calibration.json`` and read by ``capillary.calibration_factor``.
+
+Why both signs: an interface r_c thick has a Tolman-like correction odd in the curvature (Tolman 1949,
+J. Chem. Phys. 17, 333: σ(R) = σ_∞ (1 − 2δ/R + …) for a drop, the opposite sign for a bubble). Measured in 2D
+(docs/measurements.md, 2026-12-23): over R = 21–28 dx drops read 1.011 and bubbles 1.045 of the σ that drops
+alone had calibrated, and the planar interface's mechanical σ (:func:`planar_sigma`, Kirkwood & Buff 1949,
+J. Chem. Phys. 17, 338) 1.041. A fit over both signs cancels the odd term; the flat slab verifies it.
 """
 
 import json
@@ -29,14 +35,50 @@ def drop_params(dim: int, radius: float, dx: float, **kw) -> SimParams:
     return SimParams(**base)
 
 
+def bubble_params(dim: int, radius: float, dx: float, **kw) -> SimParams:
+    """Parameters of a bubble (a void) of ``radius`` [m] in a periodic liquid box 4R + 16 dx wide, no gravity."""
+    span = math.ceil((4.0 * radius + 16.0 * dx) / dx) * dx  # whole lattice cells across the periodic box
+    return drop_params(dim, radius, dx, **{"domain_hi": (span,) * dim, "periodic": (True,) * dim, **kw})
+
+
 def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
                          progress: bool = False, max_steps: int | None = None) -> dict:
     """Centre pressure of a lattice ball of ``radius`` after relaxing; mean over ``average_tcap`` (NaN if
     ``max_steps`` ends the run before then)."""
-    from .simulation import Observer, Simulation
-
     centre = np.asarray(params.domain_hi) / 2.0
     x = geometry.ball(centre, radius, params.dx)
+
+    def probe(xl):  # within R/2 of the centre of mass
+        return np.linalg.norm(xl - xl.mean(axis=0), axis=1) < 0.5 * radius
+
+    return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
+
+
+def static_bubble_pressure(params: SimParams, radius: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
+                           progress: bool = False, max_steps: int | None = None) -> dict:
+    """Pressure of the liquid around a bubble of ``radius`` in a periodic box (``bubble_params``): the lattice
+    with a ball cut out, relaxed as :func:`static_drop_pressure`; the probe is the liquid farther than
+    R + max(r_c, 2h) + 3 dx from the box centre (minimum image), where it is flat. Returned as ``p_centre``
+    too, so that drops and bubbles fit alike (``laplace_fit`` with the bubble's radius negative)."""
+    span = np.asarray(params.domain_hi, float) - np.asarray(params.domain_lo, float)
+    centre = np.asarray(params.domain_lo, float) + 0.5 * span
+    n = np.rint(span / params.dx).astype(int)
+    axes = [(np.arange(k) + 0.5) * params.dx + lo for k, lo in zip(n, params.domain_lo, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, params.dim)
+    x = grid[np.linalg.norm(grid - centre, axis=1) >= radius]
+    far = radius + max(params.rc, 2.0 * params.h) + 3.0 * params.dx
+
+    def probe(xl):
+        d = xl - centre
+        d -= span * np.round(d / span)
+        return np.linalg.norm(d, axis=1) > far
+
+    return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
+
+
+def _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps) -> dict:
+    from .simulation import Observer, Simulation
+
     sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
     tcap = math.sqrt(params.rho0 * radius**3 / params.sigma)
     samples, umax = [], []
@@ -44,9 +86,7 @@ def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2
     def sample(s):
         if s.t >= relax_tcap * tcap:
             st = s.state()
-            xl = st["x"]
-            r = np.linalg.norm(xl - xl.mean(axis=0), axis=1)
-            samples.append(st["p"][r < 0.5 * radius].mean())
+            samples.append(st["p"][probe(st["x"])].mean())
             umax.append(s.timestep.vmax)
 
     sim.run((relax_tcap + average_tcap) * tcap, [Observer(0.05 * tcap, sample)], progress=progress,
@@ -55,6 +95,86 @@ def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2
     return {"radius": radius, "p_centre": float(np.mean(samples)) if samples else nan,
             "p_std": float(np.std(samples)) if samples else nan, "umax": float(np.mean(umax)) if umax else nan,
             "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
+
+
+def kirkwood_buff_sigma(sim, normal_axis: int | None = None) -> dict:
+    """Mechanical σ of the planar interfaces of a slab periodic along every axis but ``normal_axis`` (default the
+    last): σ = 1/(2 A) Σ_{i<j} [r_n F_n − Σ_t r_t F_t / (d − 1)]_ij (Kirkwood & Buff 1949, eq. 13; two interfaces,
+    A the tangential area, per unit depth in 2D), from the engine's central pair forces at rest: the pairwise
+    force (eq. 3, s_ll) and the symmetric pressure gradient's pairs m² (p_i/ρ² + p_j/ρ²) |∇W| (paper eq. 2). The
+    two parts are returned too: the pressure pairs lower σ (physics.md §11). NumPy, from ``sim.state()``."""
+    from scipy.spatial import cKDTree
+
+    from . import kernels
+    from .capillary import get_profile
+
+    sp = sim.params
+    dim, n_ax = sp.dim, (sp.dim - 1 if normal_axis is None else normal_axis)
+    lo, hi = np.asarray(sp.domain_lo, float), np.asarray(sp.domain_hi, float)
+    span = hi - lo
+    if sp.periodic[n_ax] or not all(sp.periodic[a] for a in range(dim) if a != n_ax):
+        raise ValueError(f"kirkwood_buff_sigma needs a slab periodic along every axis but {n_ax}; got "
+                         f"periodic={tuple(sp.periodic)}")
+    st = sim.state()
+    x, p = st["x"] - lo, st["p"]
+    box = np.where(np.asarray(sp.periodic), span, 1e6 * span.max())  # no wrap along the normal
+    pairs = cKDTree(x, boxsize=box).query_pairs(max(sp.rc, 2.0 * sp.h), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    r = x[i] - x[j]
+    r -= np.where(np.asarray(sp.periodic), span, 0.0) * np.round(r / span)
+    d = np.linalg.norm(r, axis=1)
+    q = np.maximum(d / sp.rc, 1e-9)
+    f_pair = np.where(d < sp.rc, sim.strengths.s_ll * get_profile(sp.profile).shape(np.minimum(q, 1.0)) / q / sp.rc,
+                      0.0)
+    f_pres = np.where(d < 2.0 * sp.h, -sp.mass**2 / sp.rho0**2 * (p[i] + p[j]) * kernels.dw_dr_np(d, sp.h, dim) / d,
+                      0.0)  # F_ij = f r_ij on i (positive: repulsive)
+    area = float(np.prod([span[a] for a in range(dim) if a != n_ax]))
+    tang = [a for a in range(dim) if a != n_ax]
+    aniso = r[:, n_ax] ** 2 - (r[:, tang] ** 2).sum(axis=1) / (dim - 1)
+    part = {k: float((f * aniso).sum() / (2.0 * area)) for k, f in (("pair", f_pair), ("pressure", f_pres))}
+    return {"sigma": part["pair"] + part["pressure"], "sigma_pair": part["pair"], "sigma_pressure": part["pressure"]}
+
+
+def slab_params(dim: int, width: float, thickness: float, dx: float, **kw) -> SimParams:
+    """A liquid slab ``thickness`` [m] thick, periodic across ``width`` [m] along the other axes, no gravity."""
+    span = (math.ceil(width / dx) * dx,) * (dim - 1) + (thickness + 40.0 * dx,)  # 20 dx of room on either side
+    return drop_params(dim, 0.5 * thickness, dx, **{"domain_hi": span, "periodic": (True,) * (dim - 1) + (False,),
+                                                     **kw})
+
+
+def planar_sigma(params: SimParams, thickness: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
+                 progress: bool = False, max_steps: int | None = None) -> dict:
+    """The planar interface's σ: a lattice slab (``slab_params``) relaxed for ``relax_tcap`` capillary times of
+    R = thickness/2, then :func:`kirkwood_buff_sigma` and the bulk pressure (the middle half) sampled every
+    0.1 t_cap over ``average_tcap``. A flat interface has no curvature correction: the σ that Jurin's law and
+    Young's relation use."""
+    from .simulation import Observer, Simulation
+
+    span = np.asarray(params.domain_hi, float)
+    n = np.rint(span / params.dx).astype(int)
+    n[-1] = int(round(thickness / params.dx))
+    z0 = 0.5 * (span[-1] - n[-1] * params.dx)
+    axes = [(np.arange(k) + 0.5) * params.dx for k in n]
+    axes[-1] = axes[-1] + z0
+    x = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, params.dim)
+    sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
+    tcap = math.sqrt(params.rho0 * (0.5 * thickness) ** 3 / params.sigma)
+    samples = []
+
+    def sample(s):
+        if s.t >= relax_tcap * tcap:
+            kb = kirkwood_buff_sigma(s)
+            st = s.state()
+            z = st["x"][:, -1]
+            kb["p_bulk"] = float(st["p"][np.abs(z - z.mean()) < 0.25 * thickness].mean())
+            samples.append(kb)
+
+    sim.run((relax_tcap + average_tcap) * tcap, [Observer(0.1 * tcap, sample)], progress=progress,
+            max_steps=max_steps)
+    keys = ("sigma", "sigma_pair", "sigma_pressure", "p_bulk")
+    out = {k: float(np.mean([a[k] for a in samples])) if samples else float("nan") for k in keys}
+    out["sigma_std"] = float(np.std([a["sigma"] for a in samples])) if samples else float("nan")
+    return {**out, "thickness": thickness, "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
 
 
 def laplace_factor(dim: int) -> float:
@@ -76,15 +196,21 @@ def laplace_fit(radii, p_centre, dim: int) -> dict:
 
 def measure_sigma(dim: int, profile: str, rc_over_dx: float, h_over_dx: float, radii_over_dx, dx: float = 1e-5,
                   kappa: float = 1.0, progress: bool = False, relax_tcap: float = 2.0, average_tcap: float = 1.0,
-                  max_steps: int | None = None, **kw) -> dict:
-    """Laplace-slope σ_eff for drops of the given radii (in dx), with strengths set for ``kappa`` (``kw``: more
-    ``drop_params``, e.g. ``sigma``, ``mu``)."""
+                  max_steps: int | None = None, shapes=("drop",), **kw) -> dict:
+    """Laplace-slope σ_eff for drops and/or bubbles (``shapes``) of the given radii (in dx), with strengths set
+    for ``kappa`` (``kw``: more ``drop_params``, e.g. ``sigma``, ``mu``). One fit over the signed curvature: a
+    bubble's run carries ``shape`` "bubble" and enters with its radius negative."""
     runs = []
-    for rr in radii_over_dx:
-        R = rr * dx
-        p = drop_params(dim, R, dx, profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
-        runs.append(static_drop_pressure(p, R, relax_tcap, average_tcap, progress, max_steps))
-    fit = laplace_fit([r["radius"] for r in runs], [r["p_centre"] for r in runs], dim)
+    for shape in shapes:
+        if shape not in ("drop", "bubble"):
+            raise ValueError(f"shape={shape!r}: allowed 'drop', 'bubble'")
+        make, run = (drop_params, static_drop_pressure) if shape == "drop" else (bubble_params, static_bubble_pressure)
+        for rr in radii_over_dx:
+            R = rr * dx
+            p = make(dim, R, dx, profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
+            runs.append({"shape": shape, **run(p, R, relax_tcap, average_tcap, progress, max_steps)})
+    fit = laplace_fit([r["radius"] * (1 if r["shape"] == "drop" else -1) for r in runs],
+                      [r["p_centre"] for r in runs], dim)
     sigma_in = p.sigma  # the σ the strengths were set for (an override in kw included)
     return {"dim": dim, "profile": profile, "rc_over_dx": rc_over_dx, "h_over_dx": h_over_dx, "kappa_in": kappa,
             "sigma_in": sigma_in, "runs": runs, **fit, "sigma_ratio": fit["sigma_eff"] / sigma_in}

@@ -41,3 +41,47 @@ def test_every_stored_calibration_has_a_bulk_pressure():
     for (profile, dim, rc, h) in calibration.load_table():
         p0 = calibration.calibrated_bulk_pressure(profile, dim, rc, h)
         assert p0 is not None and p0 > 0, (profile, dim, rc, h)
+
+
+def _ideal_slab(dim: int, width: int, thickness: int, rc_over_dx: float, s: float = 1.0):
+    """A stand-in Simulation: the unrelaxed lattice slab of ``calibration.slab_params`` at p = 0."""
+    import types
+
+    dx = 1e-5
+    sp = calibration.slab_params(dim, width * dx, thickness * dx, dx, rc_over_dx=rc_over_dx)
+    axes = [(np.arange(k) + 0.5) * dx for k in [width] * (dim - 1) + [thickness]]
+    axes[-1] = axes[-1] + 20 * dx
+    x = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
+    return types.SimpleNamespace(params=sp, strengths=types.SimpleNamespace(s_ll=s),
+                                 state=lambda: {"x": x, "p": np.zeros(len(x))})
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_kirkwood_buff_sigma_converges_to_the_mean_field_integral(dim):
+    """On an ideal lattice slab at p = 0 the mechanical σ of the pairwise force is a lattice sum of Kirkwood and
+    Buff's integral (physics.md §3: σ = −(n²/3)∫r³F dr in 2D, −(πn²/8)∫r⁴F dr in 3D): its error is second order in
+    dx/r_c, measured 3.57 / 1.50 / 0.83 % at r_c = 6 / 9 / 12 dx in both dimensions (slabs 60 × 50 dx, 26² × 40 dx).
+    Here r_c = 6 and 9 dx on smaller slabs (3D: 20² × 30 dx, still ≥ 2 r_c across)."""
+    from taichi_isph import capillary
+
+    err = []
+    for rc in (6.0, 9.0):
+        sim = _ideal_slab(dim, 60 if dim == 2 else 20, 50 if dim == 2 else 30, rc)
+        kb = calibration.kirkwood_buff_sigma(sim)
+        assert kb["sigma_pressure"] == 0.0
+        sp = sim.params
+        mf = capillary.mean_field_sigma(capillary.get_profile(sp.profile), dim, 1.0, sp.rc, sp.dx)
+        err.append(kb["sigma"] / mf - 1.0)
+    assert 0.0 < err[1] < 0.02 and err[0] / err[1] == pytest.approx((9.0 / 6.0) ** 2, rel=0.15), err
+
+
+def test_kirkwood_buff_sigma_refuses_a_box_that_is_not_a_slab():
+    sim = _ideal_slab(2, 30, 30, 6.0)
+    sim.params = calibration.drop_params(2, 1e-4, 1e-5)  # periodic nowhere
+    with pytest.raises(ValueError, match="periodic along every axis but 1"):
+        calibration.kirkwood_buff_sigma(sim)
+
+
+def test_measure_sigma_rejects_an_unknown_shape():
+    with pytest.raises(ValueError, match="allowed 'drop', 'bubble'"):
+        calibration.measure_sigma(2, "smooth", 6.0, 2.0, (20, 25, 30), shapes=("torus",))

@@ -31,38 +31,32 @@ SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
 # "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic on
-# one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of the
-# clean-clone CI run of 2026-12-21 at e873422 (its results files; the same to the printed digits at 9a09f04 and in
-# `python -m validation contact_angle capillary_rise --tier ci --jobs 2` at f66c10c; docs/measurements.md). The rise
-# moves by up to 1 % of h̄ when only the summation order changes (three neighbour orders measured on 2026-12-14), and
-# the summation order also changes with the machine (the rise runs read up to 1 % apart on two machines, the contact
-# angles the same to the printed digits). The rise's mean heights miss by ≥ 1.5 % of h̄ beyond the tolerance, more than
-# the machines differ, and the contact angles agree between machines: strict. One mark is non-strict
-# (XFAIL_NOT_STRICT): the 0.50 mm outer meniscus lies at the tolerance's edge and passes or misses with the machine.
-# Remove an entry when it passes.
-_CA = "ci run 2026-12-21 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
-_RISE = "ci run 2026-12-21 (CPU f64, jobs=2, wetting map)"
-_GAP = ("; the same runs' outer menisci read 25.5 / 25.7 / 29.1° for the map's 30°: the map, measured on bridges "
-        "30 dx tall, does not hold for single-wall menisci 9 dx tall, and the gap of 1.7 r_c rises more than its "
-        "own walls' angle implies (docs/measurements.md)")
+# one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of
+# `python -m validation capillary_rise contact_angle laplace --tier ci --jobs 2` of 2026-12-23 with the 2D σ
+# calibrated over drops and bubbles (docs/measurements.md, "Drops, bubbles and the flat interface"). The contact angles
+# agree between machines to the printed digits; the rise runs differ between machines by up to 1 % of h̄ and ~1° of
+# its outer menisci (the summation order), and none of them is marked. Remove an entry when it passes.
+_CA = "ci run 2026-12-23 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
+_LP = "ci run 2026-12-23 (CPU f64), the 2D κ from drops and bubbles of R = 20–30 dx"
 XFAIL: dict[str, str] = {
-    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 47.0° vs 30.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 45.0° vs 30.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 77.0° vs 60.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 48.1° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 45.6° vs 30.0°, tolerance ±5°",
+    "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 76.8° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 73.8° vs 60.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=120/theta_cap": f"{_CA}: measured 125.8° vs 120.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=150/theta_fit": f"{_CA}: measured 163.3° vs 150.0°, tolerance ±5°",
-    "capillary_rise/w=0.50mm/h_mean_mm": f"{_RISE}: measured 3.245 mm vs 3.046 mm (+6.5 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=0.75mm/h_mean_mm": f"{_RISE}: measured 2.193 mm vs 2.031 mm (+8.0 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=1.00mm/h_mean_mm": f"{_RISE}: measured 1.628 mm vs 1.523 mm (+6.9 %), tolerance ±5 %{_GAP}",
-    "capillary_rise/w=0.50mm/theta_outer_meniscus": (
-        "measured 24.43° vs 30.0°, tolerance ±5°, on the AMD EPYC of 2026-12-23 (the clean-clone CI at a410288 and "
-        "the run at 83e6669 alike, to the bit), 25.5° (a pass) on the machine of the ci run of 2026-12-21: the "
-        "summation order differs between machines, and this angle lies at the tolerance's edge (non-strict)"),
-    "laplace/2d/sigma_ratio": "ci run 2026-12-21 (CPU f64): measured σ_eff/σ = 0.826 over R = 10, 15, 21, 24, 28 dx "
-                              "(1.011 over 21–28 dx), tolerance ±0.03: R·Δp = 0.89 σ at R = 10 dx (1.7 r_c) and "
-                              "0.98 σ at 15 dx; at R = 10 dx the drop has no flat bulk and its centre pressure "
-                              "depends on the probe, 0.89–1.03 σ (docs/measurements.md, 2026-12-21)",
+    "contact_angle/cosine,theta0=150/theta_fit": f"{_CA}: measured 162.9° vs 150.0°, tolerance ±5°",
+    "laplace/2d/sigma_ratio": f"{_LP}: measured σ_eff/σ = 0.787 over drops of R = 10, 15, 21, 24, 28 dx, tolerance "
+                              "±0.03: convex drops below ≈ 2.5 r_c read the planar σ low (R·Δp = 0.87 σ at R = 10 dx "
+                              "= 1.7 r_c, 0.96 σ at 15 dx); there the drop has no flat bulk and its centre pressure "
+                              "depends on the probe (docs/measurements.md, 2026-12-21)",
+    "laplace/2d/sigma_ratio_large": f"{_LP}: measured 0.956 over drops of R = 21, 24, 28 dx (per drop 0.996 / 1.012 / "
+                                    "1.009 against the calibration's P0), tolerance ±0.03; the bubbles of the same "
+                                    "radii read 1.017 and the flat slab 0.995: a correction odd in the curvature, "
+                                    "6 % between the two signs at 3.5–4.7 r_c (with drops alone calibrated, these "
+                                    "drops read 1.011 and the flat slab 1.041; docs/measurements.md, 2026-12-23)",
+    "laplace/2d_bubble/sigma_ratio": f"{_LP}: measured 1.053 over bubbles of R = 10, 15, 21, 24, 28 dx (per bubble "
+                                     "1.035 / 1.013 / 1.005 / 1.006 / 1.001), tolerance ±0.03: the slope is steepened "
+                                     "by the small bubbles, whose concave interface reads σ high",
     "laplace/3d/sigma_ratio": "ci run 2026-12-21 (CPU f64), the 3D κ from drops of R = 18–26 dx: measured σ_eff/σ "
                               "= 1.876 over R = 6, 8, 12 dx (1–2 r_c; per drop 1.386 / 1.088 / 0.895), tolerance "
                               "±0.05: drops below 3 r_c have no flat bulk; with the earlier κ from R = 7–11 dx this "
@@ -70,7 +64,7 @@ XFAIL: dict[str, str] = {
                               "oscillation 0.60–0.65 (now 1.13 at R = 14 dx; docs/measurements.md, the 3D σ "
                               "calibration)",
 }
-XFAIL_NOT_STRICT: set[str] = {"capillary_rise/w=0.50mm/theta_outer_meniscus"}
+XFAIL_NOT_STRICT: set[str] = set()
 
 
 def _all_cases() -> list[str]:

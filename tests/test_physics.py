@@ -94,10 +94,11 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
 
 
 _SESSILE_LOW_MU_XFAIL = pytest.mark.xfail(
-    strict=True, reason="measured 23.6° ± 0.1° (2026-12-18, the walls' pressure share and its map, β = 0.913), "
+    strict=True, reason="measured 24.4° ± 0.1° (2026-12-23, the walls' pressure share and its map, β = 0.913, the 2D "
+    "σ calibrated over drops and bubbles; 23.6° with the drop-only σ of 2026-12-18), "
     "tolerance 30 ± 5°: at μ = 0.005 Pa s the drop overshoots and its line stays there (the [0.02] case of the same "
-    "drop spreads monotonically; the ci contact-angle case, R0 = 20 dx, μ = 0.02, passes at 31.6° from the "
-    "half-disc and 28.6° from the cap)")
+    "drop spreads monotonically; the ci contact-angle case, R0 = 20 dx, μ = 0.02, passes at 32.4° from the "
+    "half-disc and 28.5° from the cap)")
 
 
 @pytest.mark.parametrize("mu, t_caps", [pytest.param(0.005, 6.0, marks=_SESSILE_LOW_MU_XFAIL), (0.02, 10.0)],

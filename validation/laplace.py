@@ -1,14 +1,18 @@
-"""Laplace's law for free static drops, 2D and 3D (physics.md §3, §8, §10–11).
+"""Laplace's law for free static drops and bubbles, 2D and 3D, and the planar interface's σ (physics.md §3, §8,
+§10–11).
 
 A lattice disc (2D) or ball (3D) of radius R relaxes with no gravity. Its solved centre pressure is
 p_c = P0 + c σ/R (c = 1 in 2D, 2 in 3D), where P0 ≫ σ/R is the cohesive virial of the pairwise force that
 the pressure solve absorbs (≈ 18.8 σ/r_c in 2D with the calibrated strengths), so only pressure
-*differences* carry σ: the slope of p_c against the curvature c/R over several radii. The engine's s_ll is
-calibrated from that slope on drops ≥ 3 r_c: R = 20, 25, 30 dx (2D) and 18, 22, 26 dx (3D)
-(``taichi_isph/calibration.json``, ``tools/calibrate_sigma.py``). This case verifies σ on *other* radii over the
-ranges that the engine-core issue names (2D: 10–30 dx, 3D: 6–12 dx), and at the paper tier on large 3D drops
-(R = 16, 20, 24 dx), and reports, per drop, R (p_c − P0)/(c σ) against the calibration's P0, and the spurious
-currents as a capillary number μ|u|max/σ.
+*differences* carry σ: the slope of p_c against the curvature c/R over several radii. Around a bubble (a void
+in a periodic box) the liquid is at P0 − c σ/R: the same law on a concave interface, the shape of a liquid
+bridge's neck and of a meniscus. The planar variant measures σ of a flat slab mechanically (Kirkwood & Buff
+1949, J. Chem. Phys. 17, 338; ``calibration.planar_sigma``): no curvature at all. The engine's s_ll is calibrated
+from the slope over drops and bubbles ≥ 3 r_c in 2D (R = ±20, ±25, ±30 dx) and over drops of R = 18, 22, 26 dx
+in 3D (``taichi_isph/calibration.json``, ``tools/calibrate_sigma.py``). This case verifies σ on *other* radii over
+the ranges that the engine-core issue names (2D: 10–30 dx, 3D: 6–12 dx), for drops and (2D) bubbles, on the
+flat slab, and at the paper tier on large 3D drops (R = 16, 20, 24 dx), and reports, per drop or bubble,
+±R (p − P0)/(c σ) against the calibration's P0, and the spurious currents as a capillary number μ|u|max/σ.
 
 Reference: P.-S. Laplace (1806), Traité de mécanique céleste, Supplément au dixième livre; T. Young (1805),
 Phil. Trans. R. Soc. Lond. 95, 65. Nair & Pöschel (2017, EPJ Web Conf. 140, 09003, §2) state that the
@@ -49,6 +53,12 @@ ASSUMPTIONS = [
     "and there the value depends on the probe (docs/measurements.md, 2026-12-21).",
     "P0 for the per-drop ratios: calibration.json's bulk pressure (its fit's intercept, P0_pa/κ at the "
     "calibrated strengths), i.e. a pressure difference against the calibration's drops.",
+    "Bubbles (2D): a void of radius R cut from the lattice of a periodic box 4R + 16 dx wide; the liquid's "
+    "pressure is the mean over the particles farther than R + r_c + 3 dx from the box centre (minimum image), "
+    "sampled as for the drops. The ratio R (P0 − p)/σ uses the same P0.",
+    "Planar (2D): a slab 76 dx wide (periodic) and 40 dx thick, relaxed 2 t_cap of R = 20 dx and sampled every "
+    "0.1 t_cap over 1 t_cap; σ = Σ over pairs of the pairwise and pressure-pair forces' anisotropic virial / (2 × "
+    "width) (``calibration.kirkwood_buff_sigma``); the same to 1e-5 at 120 × 60 dx.",
 ]
 
 _DX = 1e-5  # the calibration's spacing (calibration.drop_params; its σ = 0.072 N/m comes back as sigma_in)
@@ -57,7 +67,9 @@ _DX = 1e-5  # the calibration's spacing (calibration.drop_params; its σ = 0.072
 @dataclass(frozen=True)
 class Params:
     dim: int = 2  # 2 or 3
-    radii_dx: tuple = (10, 15, 21, 24, 28)  # drop radii [dx]
+    shape: str = "drop"  # "drop", "bubble" (a void in a periodic box) or "slab" (flat, Kirkwood–Buff σ; 2D)
+    radii_dx: tuple = (10, 15, 21, 24, 28)  # drop / bubble radii [dx]
+    slab_dx: tuple = (76, 40)  # the slab's periodic width and thickness [dx]
     large_from_dx: float = 21.0  # sigma_ratio_large: the slope over radii >= this [dx] (2D only)
     relax_tcap: float = 2.0  # relaxation before sampling [t_cap]
     average_tcap: float = 1.0  # sampling window [t_cap]
@@ -69,6 +81,9 @@ class Params:
         radii = tuple(self.radii_dx) if isinstance(self.radii_dx, list | tuple) else ()
         checks = [
             ("dim", self.dim in (2, 3), "2 or 3"),
+            ("shape", self.shape in ("drop", "bubble", "slab"), "'drop', 'bubble' or 'slab'"),
+            ("slab_dx", isinstance(self.slab_dx, list | tuple) and len(self.slab_dx) == 2
+             and all(isinstance(v, int) and v >= 24 for v in self.slab_dx), "two integers >= 24 (width, thickness)"),
             ("radii_dx", len(radii) >= 3 and all(isinstance(r, int | float) and 3 <= r <= 60 for r in radii)
              and len(set(radii)) == len(radii), "at least 3 distinct radii, each 3 <= R/dx <= 60"),
             ("large_from_dx", self.large_from_dx > 0, "large_from_dx > 0"),
@@ -87,9 +102,14 @@ TIERS = {
     "paper": {"average_tcap": 2.0},
 }
 VARIANTS = {
-    "smoke": [{"label": "2d", "dim": 2, "radii_dx": (6, 8, 10)}, {"label": "3d", "dim": 3, "radii_dx": (4, 5, 6)}],
-    "ci": [{"label": "2d", "dim": 2}, {"label": "3d", "dim": 3, "radii_dx": (6, 8, 12)}],
+    "smoke": [{"label": "2d", "dim": 2, "radii_dx": (6, 8, 10)}, {"label": "3d", "dim": 3, "radii_dx": (4, 5, 6)},
+              {"label": "2d_bubble", "dim": 2, "shape": "bubble", "radii_dx": (6, 8, 10)},
+              {"label": "2d_planar", "dim": 2, "shape": "slab", "slab_dx": (24, 24)}],
+    "ci": [{"label": "2d", "dim": 2}, {"label": "3d", "dim": 3, "radii_dx": (6, 8, 12)},
+           {"label": "2d_bubble", "dim": 2, "shape": "bubble"}, {"label": "2d_planar", "dim": 2, "shape": "slab"}],
     "paper": [{"label": "2d", "dim": 2, "radii_dx": (10, 12, 15, 18, 21, 24, 28, 35)},
+              {"label": "2d_bubble", "dim": 2, "shape": "bubble", "radii_dx": (10, 12, 15, 18, 21, 24, 28, 35)},
+              {"label": "2d_planar", "dim": 2, "shape": "slab", "slab_dx": (120, 60)},
               {"label": "3d", "dim": 3, "radii_dx": (6, 8, 10, 12, 14)},
               {"label": "3d_large", "dim": 3, "radii_dx": (16, 20, 24), "relax_tcap": 0.4, "average_tcap": 0.2}],
 }
@@ -110,27 +130,48 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     if kappa is None:
         raise ValueError(f"no measured σ calibration for ({params.profile}, {params.dim}D, r_c = {rc} dx, "
                          f"h = {h} dx): run tools/calibrate_sigma.py")
+    p0 = calibration.calibrated_bulk_pressure(params.profile, params.dim, rc, h)
+    if params.shape == "slab":
+        return _planar(params, rc, h, kappa, p0)
     res = calibration.measure_sigma(params.dim, params.profile, rc, h, params.radii_dx, dx=_DX, kappa=kappa,
                                     relax_tcap=params.relax_tcap, average_tcap=params.average_tcap, mu=params.mu,
-                                    max_steps=params.max_steps or None)
+                                    max_steps=params.max_steps or None, shapes=(params.shape,))
     runs = res["runs"]
     c = calibration.laplace_factor(params.dim)
+    sign = 1.0 if params.shape == "drop" else -1.0  # a bubble's curvature is negative
     sigma = res["sigma_in"]
-    p0 = calibration.calibrated_bulk_pressure(params.profile, params.dim, rc, h)
     radii = [r["radius"] for r in runs]
     metrics = {"sigma_ratio": res["sigma_ratio"], "P0_pa": res["P0"], "fit_rms_pa": res["rms_residual_pa"],
                "spurious_ca": max(r["umax"] for r in runs) * params.mu / sigma, "kappa": kappa}
     large = [r for rr, r in zip(params.radii_dx, runs, strict=True) if rr in _large_radii(params)]
     if len(large) >= 3:
-        fit = calibration.laplace_fit([r["radius"] for r in large], [r["p_centre"] for r in large], 2)
+        fit = calibration.laplace_fit([sign * r["radius"] for r in large], [r["p_centre"] for r in large], 2)
         metrics["sigma_ratio_large"] = fit["sigma_eff"] / sigma
-    ratios = [r["radius"] * (r["p_centre"] - p0) / (c * sigma) if p0 is not None else float("nan") for r in runs]
+    ratios = [sign * r["radius"] * (r["p_centre"] - p0) / (c * sigma) if p0 is not None else float("nan")
+              for r in runs]
     for rr, q in zip(params.radii_dx, ratios, strict=True):
         metrics[f"laplace_ratio_R{int(round(rr))}"] = q
-    series = {"radius_dx": [r / _DX for r in radii], "p_centre_pa": [r["p_centre"] for r in runs],
-              "p_std_pa": [r["p_std"] for r in runs], "laplace_ratio": ratios, "umax": [r["umax"] for r in runs],
-              "steps": [r["steps"] for r in runs], "n": [r["n"] for r in runs], "P0_calibration_pa": p0,
-              "sigma": sigma, "c": c}
+    series = {"shape": params.shape, "radius_dx": [r / _DX for r in radii],
+              "p_centre_pa": [r["p_centre"] for r in runs], "p_std_pa": [r["p_std"] for r in runs],
+              "laplace_ratio": ratios, "umax": [r["umax"] for r in runs], "steps": [r["steps"] for r in runs],
+              "n": [r["n"] for r in runs], "P0_calibration_pa": p0, "sigma": sigma, "c": c}
+    return {"metrics": metrics, "series": series}
+
+
+def _planar(params: Params, rc: float, h: float, kappa: float, p0: float | None) -> dict:
+    from taichi_isph import calibration
+
+    width, thick = (k * _DX for k in params.slab_dx)
+    sp = calibration.slab_params(params.dim, width, thick, _DX, profile=params.profile, rc_over_dx=rc,
+                                 h_over_dx=h, kappa=kappa, mu=params.mu)
+    res = calibration.planar_sigma(sp, thick, params.relax_tcap, params.average_tcap,
+                                   max_steps=params.max_steps or None)
+    sigma = sp.sigma
+    metrics = {"sigma_ratio": res["sigma"] / sigma, "sigma_pair_ratio": res["sigma_pair"] / sigma,
+               "sigma_pressure_ratio": res["sigma_pressure"] / sigma, "P0_pa": res["p_bulk"],
+               "P0_minus_calibration_pa": res["p_bulk"] - p0 if p0 is not None else float("nan"), "kappa": kappa}
+    series = {"shape": "slab", "sigma_std": res["sigma_std"], "steps": res["steps"], "n": res["n"],
+              "slab_dx": list(params.slab_dx), "sigma": sigma}
     return {"metrics": metrics, "series": series}
 
 
@@ -140,6 +181,8 @@ def _large_radii(p: Params) -> list:
 
 def reference(params: Params) -> dict:
     ref = {"sigma_ratio": 1.0}
+    if params.shape == "slab":
+        return ref
     if len(_large_radii(params)) >= 3:
         ref["sigma_ratio_large"] = 1.0
     ref.update({f"laplace_ratio_R{int(round(r))}": 1.0 for r in params.radii_dx})
@@ -150,12 +193,18 @@ _B2 = "issue (engine core): σ within 3 % in 2D for R from 10 to 30 dx (the slop
 _B2L = "the same 3 % on the drops with a flat bulk (R ≥ 21 dx = 3.5 r_c): the calibration checked on other radii"
 _B3 = "issue (engine core): σ within 5 % in 3D for R from 6 to 12 dx"
 _B3L = "the same 5 % on 3D drops ≥ 2.7 r_c (R = 16–24 dx), the calibration's regime, on radii other than its own"
+_B2B = "Laplace's law holds for either sign of the curvature: the issue's 3 % for R from 10 to 30 dx, on bubbles"
+_B2BL = "the same 3 % on the bubbles ≥ 21 dx (≥ 3.5 r_c)"
+_BP = "the planar interface carries the calibrated σ (Kirkwood–Buff, no curvature): the 2D 3 %"
+_TOL_2D = {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
+           "2d_bubble/sigma_ratio": Tolerance("abs", 0.03, _B2B),
+           "2d_bubble/sigma_ratio_large": Tolerance("abs", 0.03, _B2BL),
+           "2d_planar/sigma_ratio": Tolerance("abs", 0.03, _BP)}
 TOLERANCES = {
     "smoke": {},
-    "ci": {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
-           "3d/sigma_ratio": Tolerance("abs", 0.05, _B3)},
-    "paper": {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
-              "3d/sigma_ratio": Tolerance("abs", 0.05, _B3), "3d_large/sigma_ratio": Tolerance("abs", 0.05, _B3L)},
+    "ci": {**_TOL_2D, "3d/sigma_ratio": Tolerance("abs", 0.05, _B3)},
+    "paper": {**_TOL_2D, "3d/sigma_ratio": Tolerance("abs", 0.05, _B3),
+              "3d_large/sigma_ratio": Tolerance("abs", 0.05, _B3L)},
 }
 
 
@@ -173,17 +222,17 @@ def figures(result: dict, outdir: Path) -> list[Path]:
     for ax, (label, s) in zip(axes[0], sorted(series.items()), strict=True):
         R = np.asarray(s["radius_dx"], float)
         p = np.asarray(s["p_centre_pa"], float)
-        curv = s["c"] / (R * _DX)  # c/R [1/m]
+        curv = (-1.0 if s.get("shape") == "bubble" else 1.0) * s["c"] / (R * _DX)  # signed c/R [1/m]
         p0 = s.get("P0_calibration_pa")
         ref0 = p0 if p0 is not None and math.isfinite(p0) else float(np.polyfit(curv, p, 1)[1])
-        xs = np.linspace(0.0, curv.max() * 1.05, 50)
+        xs = np.linspace(min(0.0, curv.min() * 1.05), max(0.0, curv.max() * 1.05), 50)
         ax.plot(1e-3 * xs, s["sigma"] * xs, "k--", lw=0.8, label="Laplace: σ c/R")
         ax.plot(1e-3 * curv, p - ref0, "o", color="C0", label="ours: p_c − P0 (calibration)")
         for Ri, ci, pi in zip(R, curv, p - ref0, strict=True):
             ax.annotate(f"{Ri:g}", (1e-3 * ci, pi), fontsize=6, xytext=(3, -8), textcoords="offset points")
         ax.set_xlabel("curvature c/R [1/mm] (labels: R/dx)")
         ax.set_ylabel("Δp [Pa]")
-        ax.set_title(f"{label}: centre pressure against curvature", fontsize=9)
+        ax.set_title(f"{label}: pressure against signed curvature", fontsize=9)
         ax.legend(fontsize=7)
     fig.tight_layout()
     cm.save_figure(fig, Path(outdir) / "laplace_slope.png", paths)
