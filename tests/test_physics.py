@@ -116,7 +116,8 @@ def test_sessile_drop_spreads_to_30_degrees(ti_cpu, mu, t_caps):
     History at μ = 0.005: with the earlier wall pressure (the extrapolated pairwise acceleration) and its map, 35.0°
     at R = 20 dx (12 dx = 2 r_c tall; 10 t_cap), 33.7° at R = 32 dx (19 dx tall), 29.7° on the calibration's
     bridges (30 dx tall); measured 2026-12-14, 34.4° on 2026-12-18. With the walls' pressure share (2026-12-18):
-    23.6° at μ = 0.005; at μ = 0.02, 30.5° at 10 t_cap (docs/measurements.md)."""
+    23.6° at μ = 0.005; at μ = 0.02, 30.5° at 10 t_cap (docs/measurements.md). With the 2D σ calibrated over drops
+    and bubbles (2026-12-23): 24.4° and 31.7°."""
     R = 32
     sim, level = scenarios.sessile_drop(30.0, radius_dx=R, start_theta_deg=90.0, mu=mu)
     dx = sim.params.dx

@@ -37,7 +37,11 @@ def test_sorting_by_cell_changes_no_physics(ti_cpu):
     assert np.array_equal(plain.particles.ids.to_numpy()[: plain.n], np.arange(plain.n))
     sorted_.neighbours.sort(sorted_.particles.x, sorted_.n)
     in_cells = sorted_.neighbours.sorted.to_numpy()[: sorted_.n]
-    assert np.mean(in_cells == np.arange(sorted_.n)) > 0.9  # stored cell by cell (a step's motion aside)
+    # stored cell by cell, a step's motion aside: walking the cells in order steps through the storage one slot at a
+    # time (0.93 of the steps here; 0.013 for the unsorted run). Not in_cells == arange: one particle that changed cell
+    # shifts the index of every particle stored between its old and new place, so that fraction fell from > 0.9 to
+    # 0.30 when only σ's calibration changed (2026-12-23).
+    assert np.mean(np.diff(in_cells) == 1) > 0.8
     _close(plain.state(), sorted_.state(), 1e-9)
 
 
