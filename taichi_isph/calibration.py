@@ -99,10 +99,10 @@ def _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progres
 
 def kirkwood_buff_sigma(sim, normal_axis: int | None = None) -> dict:
     """Mechanical σ of the planar interfaces of a slab periodic along every axis but ``normal_axis`` (default the
-    last): σ = 1/(2 A) Σ_{i<j} [r_n F_n − Σ_t r_t F_t / (d − 1)]_ij (Kirkwood & Buff 1949, eq. 13; two interfaces,
-    A the tangential area, per unit depth in 2D), from the engine's central pair forces at rest: the pairwise
-    force (eq. 3, s_ll) and the symmetric pressure gradient's pairs m² (p_i/ρ² + p_j/ρ²) |∇W| (paper eq. 2). The
-    two parts are returned too: the pressure pairs lower σ (physics.md §11). NumPy, from ``sim.state()``."""
+    last): σ = 1/(2 A) Σ_{i<j} [r_n F_n − Σ_t r_t F_t / (d − 1)]_ij (Kirkwood & Buff 1949, J. Chem. Phys. 17, 338;
+    two interfaces, A the tangential area, per unit depth in 2D), from the engine's central pair forces at rest: the
+    pairwise force (eq. 3, s_ll) and the symmetric pressure gradient's pairs m² (p_i/ρ² + p_j/ρ²) |∇W| (paper eq. 2).
+    The two parts are returned too: the pressure pairs lower σ (physics.md §11). NumPy, from ``sim.state()``."""
     from scipy.spatial import cKDTree
 
     from . import kernels
