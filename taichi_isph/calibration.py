@@ -60,11 +60,10 @@ def static_bubble_pressure(params: SimParams, radius: float, relax_tcap: float =
     with a ball cut out, relaxed as :func:`static_drop_pressure`; the probe is the liquid farther than
     R + max(r_c, 2h) + 3 dx from the box centre (minimum image), where it is flat. Returned as ``p_centre``
     too, so that drops and bubbles fit alike (``laplace_fit`` with the bubble's radius negative)."""
-    span = np.asarray(params.domain_hi, float) - np.asarray(params.domain_lo, float)
-    centre = np.asarray(params.domain_lo, float) + 0.5 * span
-    n = np.rint(span / params.dx).astype(int)
-    axes = [(np.arange(k) + 0.5) * params.dx + lo for k, lo in zip(n, params.domain_lo, strict=True)]
-    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, params.dim)
+    lo = np.asarray(params.domain_lo, float)
+    span = np.asarray(params.domain_hi, float) - lo
+    centre = lo + 0.5 * span
+    grid = geometry.lattice_box(lo, lo + span, params.dx)
     x = grid[np.linalg.norm(grid - centre, axis=1) >= radius]
     far = radius + max(params.rc, 2.0 * params.h) + 3.0 * params.dx
 
@@ -97,12 +96,13 @@ def _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progres
             "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
 
 
-def kirkwood_buff_sigma(sim, normal_axis: int | None = None) -> dict:
+def kirkwood_buff_sigma(sim, normal_axis: int | None = None, state: dict | None = None) -> dict:
     """Mechanical σ of the planar interfaces of a slab periodic along every axis but ``normal_axis`` (default the
     last): σ = 1/(2 A) Σ_{i<j} [r_n F_n − Σ_t r_t F_t / (d − 1)]_ij (Kirkwood & Buff 1949, J. Chem. Phys. 17, 338;
     two interfaces, A the tangential area, per unit depth in 2D), from the engine's central pair forces at rest: the
     pairwise force (eq. 3, s_ll) and the symmetric pressure gradient's pairs m² (p_i/ρ² + p_j/ρ²) |∇W| (paper eq. 2).
-    The two parts are returned too: the pressure pairs lower σ (physics.md §11). NumPy, from ``sim.state()``."""
+    The two parts are returned too: the pressure pairs lower σ (physics.md §11). NumPy, from ``state`` (default
+    ``sim.state()``)."""
     from scipy.spatial import cKDTree
 
     from . import kernels
@@ -115,7 +115,7 @@ def kirkwood_buff_sigma(sim, normal_axis: int | None = None) -> dict:
     if sp.periodic[n_ax] or not all(sp.periodic[a] for a in range(dim) if a != n_ax):
         raise ValueError(f"kirkwood_buff_sigma needs a slab periodic along every axis but {n_ax}; got "
                          f"periodic={tuple(sp.periodic)}")
-    st = sim.state()
+    st = sim.state() if state is None else state
     x, p = st["x"] - lo, st["p"]
     box = np.where(np.asarray(sp.periodic), span, 1e6 * span.max())  # no wrap along the normal
     pairs = cKDTree(x, boxsize=box).query_pairs(max(sp.rc, 2.0 * sp.h), output_type="ndarray")
@@ -150,21 +150,18 @@ def planar_sigma(params: SimParams, thickness: float, relax_tcap: float = 2.0, a
     Young's relation use."""
     from .simulation import Observer, Simulation
 
-    span = np.asarray(params.domain_hi, float)
-    n = np.rint(span / params.dx).astype(int)
-    n[-1] = int(round(thickness / params.dx))
-    z0 = 0.5 * (span[-1] - n[-1] * params.dx)
-    axes = [(np.arange(k) + 0.5) * params.dx for k in n]
-    axes[-1] = axes[-1] + z0
-    x = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, params.dim)
+    lo, hi = np.array(params.domain_lo, float), np.array(params.domain_hi, float)
+    lo[-1] = 0.5 * (hi[-1] + lo[-1] - thickness)  # the slab centred across the normal axis
+    hi[-1] = lo[-1] + thickness
+    x = geometry.lattice_box(lo, hi, params.dx)
     sim = Simulation(params, x, np.full(len(x), LIQUID, np.int32))
     tcap = math.sqrt(params.rho0 * (0.5 * thickness) ** 3 / params.sigma)
     samples = []
 
     def sample(s):
         if s.t >= relax_tcap * tcap:
-            kb = kirkwood_buff_sigma(s)
             st = s.state()
+            kb = kirkwood_buff_sigma(s, state=st)
             z = st["x"][:, -1]
             kb["p_bulk"] = float(st["p"][np.abs(z - z.mean()) < 0.25 * thickness].mean())
             samples.append(kb)
@@ -175,6 +172,13 @@ def planar_sigma(params: SimParams, thickness: float, relax_tcap: float = 2.0, a
     out = {k: float(np.mean([a[k] for a in samples])) if samples else float("nan") for k in keys}
     out["sigma_std"] = float(np.std([a["sigma"] for a in samples])) if samples else float("nan")
     return {**out, "thickness": thickness, "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
+
+
+def curvature_sign(shape: str) -> float:
+    """+1 for a drop (convex), −1 for a bubble (concave): the sign of its curvature in the Laplace fit."""
+    if shape not in ("drop", "bubble"):
+        raise ValueError(f"shape={shape!r}: allowed 'drop', 'bubble'")
+    return 1.0 if shape == "drop" else -1.0
 
 
 def laplace_factor(dim: int) -> float:
@@ -202,14 +206,13 @@ def measure_sigma(dim: int, profile: str, rc_over_dx: float, h_over_dx: float, r
     bubble's run carries ``shape`` "bubble" and enters with its radius negative."""
     runs = []
     for shape in shapes:
-        if shape not in ("drop", "bubble"):
-            raise ValueError(f"shape={shape!r}: allowed 'drop', 'bubble'")
+        curvature_sign(shape)  # rejects an unknown shape before any run
         make, run = (drop_params, static_drop_pressure) if shape == "drop" else (bubble_params, static_bubble_pressure)
         for rr in radii_over_dx:
             R = rr * dx
             p = make(dim, R, dx, profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
             runs.append({"shape": shape, **run(p, R, relax_tcap, average_tcap, progress, max_steps)})
-    fit = laplace_fit([r["radius"] * (1 if r["shape"] == "drop" else -1) for r in runs],
+    fit = laplace_fit([curvature_sign(r["shape"]) * r["radius"] for r in runs],
                       [r["p_centre"] for r in runs], dim)
     sigma_in = p.sigma  # the σ the strengths were set for (an override in kw included)
     return {"dim": dim, "profile": profile, "rc_over_dx": rc_over_dx, "h_over_dx": h_over_dx, "kappa_in": kappa,

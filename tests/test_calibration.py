@@ -47,11 +47,12 @@ def _ideal_slab(dim: int, width: int, thickness: int, rc_over_dx: float, s: floa
     """A stand-in Simulation: the unrelaxed lattice slab of ``calibration.slab_params`` at p = 0."""
     import types
 
+    from taichi_isph import geometry
+
     dx = 1e-5
     sp = calibration.slab_params(dim, width * dx, thickness * dx, dx, rc_over_dx=rc_over_dx)
-    axes = [(np.arange(k) + 0.5) * dx for k in [width] * (dim - 1) + [thickness]]
-    axes[-1] = axes[-1] + 20 * dx
-    x = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, dim)
+    lo = np.r_[np.zeros(dim - 1), 20 * dx]  # slab_params leaves 20 dx of room on either side
+    x = geometry.lattice_box(lo, lo + np.r_[np.full(dim - 1, width * dx), thickness * dx], dx)
     return types.SimpleNamespace(params=sp, strengths=types.SimpleNamespace(s_ll=s),
                                  state=lambda: {"x": x, "p": np.zeros(len(x))})
 

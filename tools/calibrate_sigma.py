@@ -39,6 +39,7 @@ SETS = [
     ("smooth-3d", 3, "smooth", 6.0, 2.0, (18, 22, 26), 0.4, 0.2, ("drop",)),
     ("cosine-3d", 3, "cosine", 4.0, 1.5, (12, 15, 18), 0.4, 0.2, ("drop",)),
 ]
+DX = 1e-5  # the calibration's spacing (measure_sigma's default)
 SLAB_DX = (76, 40)  # the planar check's slab in 2D: periodic width and thickness [dx] (σ the same to 1e-5 at 120 × 60)
 
 
@@ -57,19 +58,18 @@ def main(argv=None) -> int:
     for name, dim, profile, rc, h, radii, relax, average, shapes in SETS:
         if args.only and name not in args.only:
             continue
-        res = measure_sigma(dim, profile, rc, h, radii, relax_tcap=relax, average_tcap=average, shapes=shapes)
+        res = measure_sigma(dim, profile, rc, h, radii, dx=DX, relax_tcap=relax, average_tcap=average, shapes=shapes)
         entry = {"name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
                  "kappa": res["sigma_ratio"], "P0_pa": res["P0"], "rms_residual_pa": res["rms_residual_pa"],
                  "shapes": [r["shape"] for r in res["runs"]],
-                 "radii_over_dx": [round(r["radius"] / 1e-5, 6) for r in res["runs"]],
+                 "radii_over_dx": [round(r["radius"] / DX, 6) for r in res["runs"]],
                  "p_centre_pa": [r["p_centre"] for r in res["runs"]],
                  "relax_tcap": relax, "average_tcap": average,
                  "command": f"python tools/calibrate_sigma.py --only {name}",
                  "date": datetime.date.today().isoformat()}
         if dim == 2:
-            dx = 1e-5
-            slab = planar_sigma(slab_params(dim, SLAB_DX[0] * dx, SLAB_DX[1] * dx, dx, profile=profile,
-                                            rc_over_dx=rc, h_over_dx=h, kappa=1.0), SLAB_DX[1] * dx)
+            slab = planar_sigma(slab_params(dim, SLAB_DX[0] * DX, SLAB_DX[1] * DX, DX, profile=profile,
+                                            rc_over_dx=rc, h_over_dx=h, kappa=1.0), SLAB_DX[1] * DX)
             entry["kappa_planar_kb"] = slab["sigma"] / res["sigma_in"]
             entry["P0_planar_pa"] = slab["p_bulk"]
         print(json.dumps(entry), flush=True)

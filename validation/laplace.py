@@ -138,7 +138,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
                                     max_steps=params.max_steps or None, shapes=(params.shape,))
     runs = res["runs"]
     c = calibration.laplace_factor(params.dim)
-    sign = 1.0 if params.shape == "drop" else -1.0  # a bubble's curvature is negative
+    sign = calibration.curvature_sign(params.shape)  # a bubble's curvature is negative
     sigma = res["sigma_in"]
     radii = [r["radius"] for r in runs]
     metrics = {"sigma_ratio": res["sigma_ratio"], "P0_pa": res["P0"], "fit_rms_pa": res["rms_residual_pa"],
@@ -211,6 +211,8 @@ TOLERANCES = {
 def figures(result: dict, outdir: Path) -> list[Path]:
     import matplotlib
 
+    from taichi_isph import calibration
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -222,7 +224,7 @@ def figures(result: dict, outdir: Path) -> list[Path]:
     for ax, (label, s) in zip(axes[0], sorted(series.items()), strict=True):
         R = np.asarray(s["radius_dx"], float)
         p = np.asarray(s["p_centre_pa"], float)
-        curv = (-1.0 if s.get("shape") == "bubble" else 1.0) * s["c"] / (R * _DX)  # signed c/R [1/m]
+        curv = calibration.curvature_sign(s.get("shape", "drop")) * s["c"] / (R * _DX)  # signed c/R [1/m]
         p0 = s.get("P0_calibration_pa")
         ref0 = p0 if p0 is not None and math.isfinite(p0) else float(np.polyfit(curv, p, 1)[1])
         xs = np.linspace(min(0.0, curv.min() * 1.05), max(0.0, curv.max() * 1.05), 50)
