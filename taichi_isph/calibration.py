@@ -10,7 +10,10 @@ Why both signs: an interface r_c thick has a Tolman-like correction odd in the c
 J. Chem. Phys. 17, 333: σ(R) = σ_∞ (1 − 2δ/R + …) for a drop, the opposite sign for a bubble). Measured in 2D
 (docs/measurements.md, 2026-12-23): over R = 21–28 dx drops read 1.011 and bubbles 1.045 of the σ that drops
 alone had calibrated, and the planar interface's mechanical σ (:func:`planar_sigma`, Kirkwood & Buff 1949,
-J. Chem. Phys. 17, 338) 1.041. A fit over both signs cancels the odd term; the flat slab verifies it.
+J. Chem. Phys. 17, 338) 1.041. A fit over both signs cancels the odd term; the flat slab verifies it. In 3D a
+spherical bubble's periodic box is too large to afford, so the two signs are liquid cylinders and cylindrical
+voids periodic along their axis (:func:`static_cylinder_pressure`, Δp = σ/R): 3D pair sums on an interface
+curved one way.
 """
 
 import json
@@ -35,10 +38,28 @@ def drop_params(dim: int, radius: float, dx: float, **kw) -> SimParams:
     return SimParams(**base)
 
 
-def bubble_params(dim: int, radius: float, dx: float, **kw) -> SimParams:
-    """Parameters of a bubble (a void) of ``radius`` [m] in a periodic liquid box 4R + 16 dx wide, no gravity."""
-    span = math.ceil((4.0 * radius + 16.0 * dx) / dx) * dx  # whole lattice cells across the periodic box
+def bubble_params(dim: int, radius: float, dx: float, span: float | None = None, **kw) -> SimParams:
+    """Parameters of a bubble (a void) of ``radius`` [m] in a periodic liquid box ``span`` wide (default 4R + 16 dx,
+    rounded up to whole lattice cells), no gravity."""
+    span = math.ceil((span or 4.0 * radius + 16.0 * dx) / dx - 1e-9) * dx
     return drop_params(dim, radius, dx, **{"domain_hi": (span,) * dim, "periodic": (True,) * dim, **kw})
+
+
+CYLINDER_LENGTH_DX = 14  # a cylinder's periodic length along z: > 2 r_c (6 dx), no particle meets its own image
+
+
+def cylinder_params(radius: float, dx: float, bubble: bool = False, length_dx: int = CYLINDER_LENGTH_DX,
+                    **kw) -> SimParams:
+    """3D parameters of a liquid cylinder (``bubble``: a cylindrical void in liquid) of ``radius`` [m] along z,
+    periodic along z over ``length_dx``; across it the box of :func:`drop_params` (a rod) or a periodic box
+    2R + 34 dx wide (a void: with r_c = 6 dx the probe's liquid lies farther than R + 9 dx from the axis, 8 dx
+    of it)."""
+    if bubble:
+        span = math.ceil((2.0 * radius + 34.0 * dx) / dx - 1e-9) * dx
+        cross, periodic = (span, span), (True, True)
+    else:
+        cross, periodic = drop_params(2, radius, dx).domain_hi, (False, False)
+    return drop_params(3, radius, dx, **{"domain_hi": (*cross, length_dx * dx), "periodic": (*periodic, True), **kw})
 
 
 def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
@@ -70,6 +91,37 @@ def static_bubble_pressure(params: SimParams, radius: float, relax_tcap: float =
     def probe(xl):
         d = xl - centre
         d -= span * np.round(d / span)
+        return np.linalg.norm(d, axis=1) > far
+
+    return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
+
+
+def cylinder_points(params: SimParams, radius: float, bubble: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The lattice points of :func:`cylinder_params`' box within (a rod) or beyond (a void) ``radius`` of the box's
+    axis along z, and that axis's (x, y)."""
+    lo = np.asarray(params.domain_lo, float)
+    hi = np.asarray(params.domain_hi, float)
+    axis = 0.5 * (lo[:2] + hi[:2])
+    grid = geometry.lattice_box(lo, hi, params.dx)
+    inside = np.linalg.norm(grid[:, :2] - axis, axis=1) < radius
+    return (grid[~inside] if bubble else grid[inside]), axis
+
+
+def static_cylinder_pressure(params: SimParams, radius: float, bubble: bool = False, relax_tcap: float = 0.4,
+                             average_tcap: float = 0.2, progress: bool = False, max_steps: int | None = None) -> dict:
+    """The Laplace pressure of a cylinder (``cylinder_params``), Δp = σ/R: 3D pair sums on an interface curved in
+    one direction only. A rod's probe is the liquid within R/2 of its axis, a void's the liquid farther than
+    R + max(r_c, 2h) + 3 dx from it (minimum image), as :func:`static_drop_pressure` and
+    :func:`static_bubble_pressure` in the (x, y) cross-section."""
+    x, axis = cylinder_points(params, radius, bubble)
+    span = np.asarray(params.domain_hi, float) - np.asarray(params.domain_lo, float)
+    far = radius + max(params.rc, 2.0 * params.h) + 3.0 * params.dx
+
+    def probe(xl):
+        if not bubble:
+            return np.linalg.norm(xl[:, :2] - xl[:, :2].mean(axis=0), axis=1) < 0.5 * radius
+        d = xl[:, :2] - axis
+        d -= span[:2] * np.round(d / span[:2])
         return np.linalg.norm(d, axis=1) > far
 
     return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
@@ -174,21 +226,35 @@ def planar_sigma(params: SimParams, thickness: float, relax_tcap: float = 2.0, a
     return {**out, "thickness": thickness, "steps": sim.steps, "n": sim.n, "wall_time_s": sim.wall_time}
 
 
+# shape: (sign of its curvature, Laplace factor c in Δp = c σ / R for dim = 2 and 3)
+SHAPES = {"drop": (1.0, (1.0, 2.0)), "bubble": (-1.0, (1.0, 2.0)),
+          "cylinder": (1.0, (None, 1.0)), "cylinder_bubble": (-1.0, (None, 1.0))}
+
+
+def _shape(shape: str) -> tuple:
+    if shape not in SHAPES:
+        raise ValueError(f"shape={shape!r}: allowed {', '.join(map(repr, SHAPES))}")
+    return SHAPES[shape]
+
+
 def curvature_sign(shape: str) -> float:
-    """+1 for a drop (convex), −1 for a bubble (concave): the sign of its curvature in the Laplace fit."""
-    if shape not in ("drop", "bubble"):
-        raise ValueError(f"shape={shape!r}: allowed 'drop', 'bubble'")
-    return 1.0 if shape == "drop" else -1.0
+    """+1 for a drop or a liquid cylinder (convex), −1 for a bubble or a cylindrical void (concave): the sign of its
+    curvature in the Laplace fit."""
+    return _shape(shape)[0]
 
 
-def laplace_factor(dim: int) -> float:
-    """c in Laplace's Δp = c σ / R: 1 for a disc (2D), 2 for a sphere (3D)."""
-    return 1.0 if dim == 2 else 2.0
+def laplace_factor(dim: int, shape: str = "drop") -> float:
+    """c in Laplace's Δp = c σ / R: 1 for a disc (2D) and a cylinder (3D), 2 for a sphere (3D)."""
+    c = _shape(shape)[1][dim - 2]
+    if c is None:
+        raise ValueError(f"shape={shape!r} needs dim=3; got dim={dim}")
+    return c
 
 
-def laplace_fit(radii, p_centre, dim: int) -> dict:
-    """Least-squares p_c = P0 + c σ_eff / R; returns σ_eff, P0 and the rms residual [Pa]."""
-    c = laplace_factor(dim)
+def laplace_fit(radii, p_centre, dim: int, factors=None) -> dict:
+    """Least-squares p_c = P0 + c σ_eff / R (``radii`` signed by the curvature; c per run in ``factors``, default
+    ``laplace_factor(dim)``); returns σ_eff, P0 and the rms residual [Pa]."""
+    c = laplace_factor(dim) if factors is None else np.asarray(factors, float)
     if not np.all(np.isfinite(np.asarray(p_centre, float))):  # a run stopped before sampling (max_steps)
         return {"P0": float("nan"), "sigma_eff": float("nan"), "rms_residual_pa": float("nan")}
     curv = c / np.asarray(radii, float)
@@ -198,25 +264,41 @@ def laplace_fit(radii, p_centre, dim: int) -> dict:
     return {"P0": float(coef[0]), "sigma_eff": float(coef[1]), "rms_residual_pa": float(np.sqrt(np.mean(res**2)))}
 
 
+def static_pressure(shape: str, dim: int, radius: float, dx: float, relax_tcap: float, average_tcap: float,
+                    progress: bool = False, max_steps: int | None = None, **kw) -> dict:
+    """One Laplace run of ``shape`` (:data:`SHAPES`) and ``radius`` [m]; ``kw``: more ``drop_params``."""
+    laplace_factor(dim, shape)  # rejects an unknown shape, or a cylinder in 2D, before any run
+    args = (relax_tcap, average_tcap, progress, max_steps)
+    if shape == "drop":
+        return static_drop_pressure(drop_params(dim, radius, dx, **kw), radius, *args)
+    if shape == "bubble":
+        return static_bubble_pressure(bubble_params(dim, radius, dx, **kw), radius, *args)
+    bubble = shape == "cylinder_bubble"
+    return static_cylinder_pressure(cylinder_params(radius, dx, bubble, **kw), radius, bubble, *args)
+
+
 def measure_sigma(dim: int, profile: str, rc_over_dx: float, h_over_dx: float, radii_over_dx, dx: float = 1e-5,
                   kappa: float = 1.0, progress: bool = False, relax_tcap: float = 2.0, average_tcap: float = 1.0,
                   max_steps: int | None = None, shapes=("drop",), **kw) -> dict:
     """Laplace-slope σ_eff for drops and/or bubbles (``shapes``) of the given radii (in dx), with strengths set
     for ``kappa`` (``kw``: more ``drop_params``, e.g. ``sigma``, ``mu``). One fit over the signed curvature: a
     bubble's run carries ``shape`` "bubble" and enters with its radius negative."""
-    runs = []
     for shape in shapes:
-        curvature_sign(shape)  # rejects an unknown shape before any run
-        make, run = (drop_params, static_drop_pressure) if shape == "drop" else (bubble_params, static_bubble_pressure)
-        for rr in radii_over_dx:
-            R = rr * dx
-            p = make(dim, R, dx, profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
-            runs.append({"shape": shape, **run(p, R, relax_tcap, average_tcap, progress, max_steps)})
-    fit = laplace_fit([curvature_sign(r["shape"]) * r["radius"] for r in runs],
-                      [r["p_centre"] for r in runs], dim)
-    sigma_in = p.sigma  # the σ the strengths were set for (an override in kw included)
+        laplace_factor(dim, shape)  # rejects a bad shape before any run
+    kw = dict(profile=profile, rc_over_dx=rc_over_dx, h_over_dx=h_over_dx, kappa=kappa, **kw)
+    runs = [{"shape": shape, **static_pressure(shape, dim, rr * dx, dx, relax_tcap, average_tcap, progress,
+                                               max_steps, **kw)}
+            for shape in shapes for rr in radii_over_dx]
     return {"dim": dim, "profile": profile, "rc_over_dx": rc_over_dx, "h_over_dx": h_over_dx, "kappa_in": kappa,
-            "sigma_in": sigma_in, "runs": runs, **fit, "sigma_ratio": fit["sigma_eff"] / sigma_in}
+            **fit_runs(runs, dim, drop_params(dim, dx, dx, **kw).sigma)}
+
+
+def fit_runs(runs: list[dict], dim: int, sigma_in: float) -> dict:
+    """One Laplace fit over runs of :func:`static_pressure` (each with its ``shape``) against the signed curvature;
+    ``sigma_in``: the σ the strengths were set for. Returns the runs, the fit and σ_eff / σ_in."""
+    fit = laplace_fit([curvature_sign(r["shape"]) * r["radius"] for r in runs],
+                      [r["p_centre"] for r in runs], dim, [laplace_factor(dim, r["shape"]) for r in runs])
+    return {"sigma_in": sigma_in, "runs": runs, **fit, "sigma_ratio": fit["sigma_eff"] / sigma_in}
 
 
 def load_table(path: Path = TABLE) -> dict[tuple[str, int, float, float], float]:

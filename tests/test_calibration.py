@@ -86,3 +86,44 @@ def test_kirkwood_buff_sigma_refuses_a_box_that_is_not_a_slab():
 def test_measure_sigma_rejects_an_unknown_shape():
     with pytest.raises(ValueError, match="allowed 'drop', 'bubble'"):
         calibration.measure_sigma(2, "smooth", 6.0, 2.0, (20, 25, 30), shapes=("torus",))
+
+
+def test_laplace_factor_per_shape():
+    assert [calibration.laplace_factor(2, s) for s in ("drop", "bubble")] == [1.0, 1.0]
+    assert [calibration.laplace_factor(3, s) for s in ("drop", "bubble", "cylinder", "cylinder_bubble")] == [
+        2.0, 2.0, 1.0, 1.0]
+    assert [calibration.curvature_sign(s) for s in ("cylinder", "cylinder_bubble")] == [1.0, -1.0]
+    with pytest.raises(ValueError, match="needs dim=3"):
+        calibration.laplace_factor(2, "cylinder")
+    with pytest.raises(ValueError, match="needs dim=3"):
+        calibration.measure_sigma(2, "smooth", 6.0, 2.0, (20, 25, 30), shapes=("cylinder",))
+
+
+def test_laplace_fit_over_spheres_and_cylinders():
+    """One fit over runs of different Laplace factors: 2σ/R for spheres, σ/R for cylinders, either sign."""
+    radii = np.array([18.0, 22.0, -18.0, -22.0, 26.0]) * 1e-5
+    c = np.array([2.0, 2.0, 1.0, 1.0, 1.0])
+    p = 11532.0 + c * 0.0364 / radii
+    fit = calibration.laplace_fit(radii, p, 3, c)
+    assert fit["sigma_eff"] == pytest.approx(0.0364, rel=1e-9) and fit["P0"] == pytest.approx(11532.0)
+    assert fit["rms_residual_pa"] < 1e-6
+
+
+@pytest.mark.parametrize("bubble", [False, True])
+def test_cylinder_lattice_and_box(bubble):
+    """A rod is the lattice within R of the box axis, a void the periodic box's lattice beyond it; both periodic
+    along z over 14 dx (> 2 r_c), a void's box 2R + 34 dx wide."""
+    dx, R = 1e-5, 18e-5
+    sp = calibration.cylinder_params(R, dx, bubble)
+    assert sp.dim == 3 and sp.periodic == ((True, True, True) if bubble else (False, False, True))
+    assert sp.domain_hi[2] == pytest.approx(calibration.CYLINDER_LENGTH_DX * dx)
+    x, axis = calibration.cylinder_points(sp, R, bubble)
+    r = np.linalg.norm(x[:, :2] - axis, axis=1)
+    assert (r >= R).all() if bubble else (r < R).all()
+    n_rod = math.pi * (R / dx) ** 2 * calibration.CYLINDER_LENGTH_DX
+    if bubble:
+        assert sp.domain_hi[0] == pytest.approx(2 * R + 34 * dx)
+        n_box = round(sp.domain_hi[0] / dx) ** 2 * calibration.CYLINDER_LENGTH_DX
+        assert len(x) == pytest.approx(n_box - n_rod, rel=0.01)
+    else:
+        assert len(x) == pytest.approx(n_rod, rel=0.01)

@@ -57,12 +57,12 @@ XFAIL: dict[str, str] = {
     "laplace/2d_bubble/sigma_ratio": f"{_LP}: measured 1.053 over bubbles of R = 10, 15, 21, 24, 28 dx (per bubble "
                                      "1.035 / 1.013 / 1.005 / 1.006 / 1.001), tolerance ±0.03: the slope is steepened "
                                      "by the small bubbles, whose concave interface reads σ high",
-    "laplace/3d/sigma_ratio": "ci run 2026-12-21 (CPU f64), the 3D κ from drops of R = 18–26 dx: measured σ_eff/σ "
-                              "= 1.876 over R = 6, 8, 12 dx (1–2 r_c; per drop 1.386 / 1.088 / 0.895), tolerance "
-                              "±0.05: drops below 3 r_c have no flat bulk; with the earlier κ from R = 7–11 dx this "
-                              "range read 1.032 but every drop ≥ 3 r_c read σ 0.55 of the target, and a 3D drop's "
-                              "oscillation 0.60–0.65 (now 1.13 at R = 14 dx; docs/measurements.md, the 3D σ "
-                              "calibration)",
+    "laplace/3d/sigma_ratio": "ci run 2026-12-24 (CPU f64), the 3D κ from cylinders and cylindrical voids of R = "
+                              "18–26 dx: measured σ_eff/σ = 1.801 over R = 6, 8, 12 dx (1–2 r_c; per drop 1.336 / "
+                              "1.052 / 0.872), tolerance ±0.05: drops below 3 r_c have no flat bulk; with a κ fitted "
+                              "to R = 7–11 dx (until 2026-12-21) this range read 1.032 but every drop ≥ 3 r_c read σ "
+                              "0.55 of the target, and a 3D drop's oscillation 0.60–0.65 (docs/measurements.md, the "
+                              "3D σ calibration)",
 }
 XFAIL_NOT_STRICT: set[str] = set()
 

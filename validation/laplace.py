@@ -8,11 +8,13 @@ the pressure solve absorbs (≈ 18.8 σ/r_c in 2D with the calibrated strengths)
 in a periodic box) the liquid is at P0 − c σ/R: the same law on a concave interface, the shape of a liquid
 bridge's neck and of a meniscus. The planar variant measures σ of a flat slab mechanically (Kirkwood & Buff
 1949, J. Chem. Phys. 17, 338; ``calibration.planar_sigma``): no curvature at all. The engine's s_ll is calibrated
-from the slope over drops and bubbles ≥ 3 r_c in 2D (R = ±20, ±25, ±30 dx) and over drops of R = 18, 22, 26 dx
-in 3D (``taichi_isph/calibration.json``, ``tools/calibrate_sigma.py``). This case verifies σ on *other* radii over
+from the slope over drops and bubbles ≥ 3 r_c in 2D (R = ±20, ±25, ±30 dx) and, in 3D, over liquid cylinders and
+cylindrical voids of R = ±18, ±22, ±26 dx (c = 1; periodic along their axis: 3D pair sums on an interface curved one
+way; ``taichi_isph/calibration.json``, ``tools/calibrate_sigma.py``). This case verifies σ on *other* radii over
 the ranges that the engine-core issue names (2D: 10–30 dx, 3D: 6–12 dx), for drops and (2D) bubbles, on the
-flat slab, and at the paper tier on large 3D drops (R = 16, 20, 24 dx), and reports, per drop or bubble,
-±R (p − P0)/(c σ) against the calibration's P0, and the spurious currents as a capillary number μ|u|max/σ.
+flat slab (2D and 3D), and at the paper tier on large 3D drops (R = 16, 20, 24 dx) and 3D cylinders and voids of
+those radii, and reports, per drop or bubble, ±R (p − P0)/(c σ) against the calibration's P0, and the spurious
+currents as a capillary number μ|u|max/σ.
 
 Reference: P.-S. Laplace (1806), Traité de mécanique céleste, Supplément au dixième livre; T. Young (1805),
 Phil. Trans. R. Soc. Lond. 95, 65. Nair & Pöschel (2017, EPJ Web Conf. 140, 09003, §2) state that the
@@ -44,9 +46,10 @@ ASSUMPTIONS = [
     "(κ = σ_eff/σ_mean-field measured on other radii; here only verified).",
     "Radii: 2D R = 10, 15, 21, 24, 28 dx and 3D R = 6, 8, 12 dx, chosen to span the issue's ranges without the "
     "calibration's radii; sigma_ratio_large is the slope over the 2D radii ≥ 21 dx (≥ 3.5 r_c), where the drop "
-    "has a flat bulk. The 3D calibration's drops are 18–26 dx (3–4.3 r_c); the issue's 3D range (1–2 r_c) has "
+    "has a flat bulk. The 3D calibration's cylinders are 18–26 dx (3–4.3 r_c); the issue's 3D range (1–2 r_c) has "
     "no flat bulk, so the ci 3D check measures how far such drops are from the planar σ; the paper tier adds "
-    "3d_large (R = 16, 20, 24 dx), the calibration checked on other radii of its own regime.",
+    "3d_large (spheres of R = 16, 20, 24 dx) and 3d_cylinder / 3d_cylinder_bubble (the same radii), the calibration "
+    "checked on other radii of its own regime.",
     "Centre pressure: the mean pressure of the particles within R/2 of the centre of mass, averaged over "
     "t = 2–3 t_cap (t_cap = √(ρR³/σ)), sampled every 0.05 t_cap; 3d_large over 0.4–0.6 t_cap (3D drops settle "
     "within 0.25 t_cap: R = 18 dx reads the same to 0.02 % both ways). A drop of R ≲ 2.5 r_c has no flat bulk, "
@@ -58,16 +61,22 @@ ASSUMPTIONS = [
     "sampled as for the drops. The ratio R (P0 − p)/σ uses the same P0.",
     "Planar (2D): a slab 76 dx wide (periodic) and 40 dx thick, relaxed 2 t_cap of R = 20 dx and sampled every "
     "0.1 t_cap over 1 t_cap; σ = Σ over pairs of the pairwise and pressure-pair forces' anisotropic virial / (2 × "
-    "width) (``calibration.kirkwood_buff_sigma``); the same to 1e-5 at 120 × 60 dx.",
+    "width) (``calibration.kirkwood_buff_sigma``); the same to 1e-5 at 120 × 60 dx. Planar (3D): a slab 24² dx "
+    "(periodic) × 36 dx, relaxed 0.4 t_cap of R = 18 dx and sampled over 0.2 t_cap (the same to 1e-4 at 30² × 40 dx).",
+    "Cylinders (3D, paper tier): a lattice cylinder of radius R (or a cylindrical void in a periodic box 2R + 34 dx "
+    "wide), periodic along its axis over 14 dx (> 2 r_c; at R = 18 dx 20 dx gives the same pressure to 0.4 Pa of the "
+    "202 Pa jump), relaxed 0.4 t_cap and sampled over 0.2 t_cap, probed as the drops and bubbles in its cross-section; "
+    "Δp = σ/R (c = 1).",
 ]
 
+_SHAPES = ("drop", "bubble", "cylinder", "cylinder_bubble", "slab")
 _DX = 1e-5  # the calibration's spacing (calibration.drop_params; its σ = 0.072 N/m comes back as sigma_in)
 
 
 @dataclass(frozen=True)
 class Params:
     dim: int = 2  # 2 or 3
-    shape: str = "drop"  # "drop", "bubble" (a void in a periodic box) or "slab" (flat, Kirkwood–Buff σ; 2D)
+    shape: str = "drop"  # "drop", "bubble" (a void in a periodic box), "cylinder" / "cylinder_bubble" (3D) or "slab"
     radii_dx: tuple = (10, 15, 21, 24, 28)  # drop / bubble radii [dx]
     slab_dx: tuple = (76, 40)  # the slab's periodic width and thickness [dx]
     large_from_dx: float = 21.0  # sigma_ratio_large: the slope over radii >= this [dx] (2D only)
@@ -81,7 +90,8 @@ class Params:
         radii = tuple(self.radii_dx) if isinstance(self.radii_dx, list | tuple) else ()
         checks = [
             ("dim", self.dim in (2, 3), "2 or 3"),
-            ("shape", self.shape in ("drop", "bubble", "slab"), "'drop', 'bubble' or 'slab'"),
+            ("shape", self.shape in _SHAPES and (self.dim == 3 or not self.shape.startswith("cylinder")),
+             f"one of {', '.join(map(repr, _SHAPES))} (a cylinder in 3D only)"),
             ("slab_dx", isinstance(self.slab_dx, list | tuple) and len(self.slab_dx) == 2
              and all(isinstance(v, int) and v >= 24 for v in self.slab_dx), "two integers >= 24 (width, thickness)"),
             ("radii_dx", len(radii) >= 3 and all(isinstance(r, int | float) and 3 <= r <= 60 for r in radii)
@@ -101,17 +111,25 @@ TIERS = {
     "ci": {},
     "paper": {"average_tcap": 2.0},
 }
+_PLANAR_3D = {"label": "3d_planar", "dim": 3, "shape": "slab", "slab_dx": (24, 36), "relax_tcap": 0.4,
+              "average_tcap": 0.2}
 VARIANTS = {
     "smoke": [{"label": "2d", "dim": 2, "radii_dx": (6, 8, 10)}, {"label": "3d", "dim": 3, "radii_dx": (4, 5, 6)},
               {"label": "2d_bubble", "dim": 2, "shape": "bubble", "radii_dx": (6, 8, 10)},
               {"label": "2d_planar", "dim": 2, "shape": "slab", "slab_dx": (24, 24)}],
     "ci": [{"label": "2d", "dim": 2}, {"label": "3d", "dim": 3, "radii_dx": (6, 8, 12)},
-           {"label": "2d_bubble", "dim": 2, "shape": "bubble"}, {"label": "2d_planar", "dim": 2, "shape": "slab"}],
+           {"label": "2d_bubble", "dim": 2, "shape": "bubble"}, {"label": "2d_planar", "dim": 2, "shape": "slab"},
+           _PLANAR_3D],
     "paper": [{"label": "2d", "dim": 2, "radii_dx": (10, 12, 15, 18, 21, 24, 28, 35)},
               {"label": "2d_bubble", "dim": 2, "shape": "bubble", "radii_dx": (10, 12, 15, 18, 21, 24, 28, 35)},
               {"label": "2d_planar", "dim": 2, "shape": "slab", "slab_dx": (120, 60)},
               {"label": "3d", "dim": 3, "radii_dx": (6, 8, 10, 12, 14)},
-              {"label": "3d_large", "dim": 3, "radii_dx": (16, 20, 24), "relax_tcap": 0.4, "average_tcap": 0.2}],
+              {"label": "3d_large", "dim": 3, "radii_dx": (16, 20, 24), "relax_tcap": 0.4, "average_tcap": 0.2},
+              {"label": "3d_cylinder", "dim": 3, "shape": "cylinder", "radii_dx": (16, 20, 24), "relax_tcap": 0.4,
+               "average_tcap": 0.2},
+              {"label": "3d_cylinder_bubble", "dim": 3, "shape": "cylinder_bubble", "radii_dx": (16, 20, 24),
+               "relax_tcap": 0.4, "average_tcap": 0.2},
+              _PLANAR_3D],
 }
 
 
@@ -137,7 +155,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
                                     relax_tcap=params.relax_tcap, average_tcap=params.average_tcap, mu=params.mu,
                                     max_steps=params.max_steps or None, shapes=(params.shape,))
     runs = res["runs"]
-    c = calibration.laplace_factor(params.dim)
+    c = calibration.laplace_factor(params.dim, params.shape)
     sign = calibration.curvature_sign(params.shape)  # a bubble's curvature is negative
     sigma = res["sigma_in"]
     radii = [r["radius"] for r in runs]
@@ -196,15 +214,21 @@ _B3L = "the same 5 % on 3D drops ≥ 2.7 r_c (R = 16–24 dx), the calibration's
 _B2B = "Laplace's law holds for either sign of the curvature: the issue's 3 % for R from 10 to 30 dx, on bubbles"
 _B2BL = "the same 3 % on the bubbles ≥ 21 dx (≥ 3.5 r_c)"
 _BP = "the planar interface carries the calibrated σ (Kirkwood–Buff, no curvature): the 2D 3 %"
+_BP3 = "the planar interface carries the calibrated σ (Kirkwood–Buff, no curvature): the issue's 3D 5 %"
+_BC3 = "3D cylinders of radii other than the calibration's (its regime, ≥ 2.7 r_c): the issue's 3D 5 %"
 _TOL_2D = {"2d/sigma_ratio": Tolerance("abs", 0.03, _B2), "2d/sigma_ratio_large": Tolerance("abs", 0.03, _B2L),
            "2d_bubble/sigma_ratio": Tolerance("abs", 0.03, _B2B),
            "2d_bubble/sigma_ratio_large": Tolerance("abs", 0.03, _B2BL),
            "2d_planar/sigma_ratio": Tolerance("abs", 0.03, _BP)}
 TOLERANCES = {
     "smoke": {},
-    "ci": {**_TOL_2D, "3d/sigma_ratio": Tolerance("abs", 0.05, _B3)},
+    "ci": {**_TOL_2D, "3d/sigma_ratio": Tolerance("abs", 0.05, _B3),
+           "3d_planar/sigma_ratio": Tolerance("abs", 0.05, _BP3)},
     "paper": {**_TOL_2D, "3d/sigma_ratio": Tolerance("abs", 0.05, _B3),
-              "3d_large/sigma_ratio": Tolerance("abs", 0.05, _B3L)},
+              "3d_large/sigma_ratio": Tolerance("abs", 0.05, _B3L),
+              "3d_planar/sigma_ratio": Tolerance("abs", 0.05, _BP3),
+              "3d_cylinder/sigma_ratio": Tolerance("abs", 0.05, _BC3),
+              "3d_cylinder_bubble/sigma_ratio": Tolerance("abs", 0.05, _BC3)},
 }
 
 
