@@ -87,25 +87,32 @@ def sessile_drop(theta_deg: float, radius_dx: float = 20.0, start_theta_deg: flo
     return Simulation(params, x, kind), 0.0
 
 
-def plate_bridge(theta_deg: float, gap_dx: int = 20, length_dx: int | None = None, dx: float = 1e-5, **param_kw):
-    """A 2D liquid bridge between two horizontal plates ``gap_dx`` apart, periodic along them, no gravity:
-    a rectangle of ``length_dx`` (default 2 gap + 20) × gap that relaxes to two circular menisci meeting
-    both plates at the wall's angle. Unlike a sessile drop it cannot leave a hydrophobic wall, and its
-    free surface has no apex far from the walls. Returns (sim, (plate_lo, plate_hi))."""
+def plate_bridge(theta_deg: float, gap_dx: int = 20, length_dx: int | None = None, dx: float = 1e-5, dim: int = 2,
+                 depth_dx: int = 14, **param_kw):
+    """A liquid bridge between two plates ``gap_dx`` apart (normal to y), periodic along them, no gravity: a
+    rectangle of ``length_dx`` (default 2 gap + 20) along x × gap that relaxes to two menisci meeting both plates at
+    the wall's angle. Unlike a sessile drop it cannot leave a hydrophobic wall, and its free surface has no apex far
+    from the walls. In 3D the bridge is ``depth_dx`` deep along z and periodic there (14 dx > 2 r_c: no particle meets
+    its own image), so its contact lines are straight and its menisci cylinders, read from (x, y) by
+    ``observers.contact_angle_bridge`` as in 2D. Returns (sim, (plate_lo, plate_hi))."""
     from .simulation import Simulation
 
+    if dim not in (2, 3):
+        raise ValueError(f"dim={dim} not allowed; allowed: 2 or 3")
     gap = gap_dx * dx
     length = (length_dx or 2 * gap_dx + 20) * dx
-    base = dict(dim=2, dx=dx, sigma=0.072, mu=0.005, theta_deg=theta_deg, gravity=(0.0, 0.0))
+    base = dict(dim=dim, dx=dx, sigma=0.072, mu=0.005, theta_deg=theta_deg, gravity=(0.0,) * dim)
     base.update(param_kw)
-    probe = SimParams(**{**base, "domain_lo": (0.0, 0.0), "domain_hi": (1.0, 1.0), "periodic": (False, False)})
+    probe = SimParams(**{**base, "domain_lo": (0.0,) * dim, "domain_hi": (1.0,) * dim, "periodic": (False,) * dim})
     layers = wall_layers(probe)
     width = length + 2.0 * math.ceil((probe.rc + 10 * dx) / dx) * dx
-    params = SimParams(**{**base, "domain_lo": (0.0, -(layers + 1) * dx),
-                          "domain_hi": (width, gap + (layers + 1) * dx), "periodic": (True, False)})
-    liquid = geometry.lattice_box((0.5 * (width - length), 0.0), (0.5 * (width + length), gap), dx)
-    walls = np.vstack([geometry.lattice_box((0.0, -layers * dx), (width, 0.0), dx),
-                       geometry.lattice_box((0.0, gap), (width, gap + layers * dx), dx)])
+    z0, z1 = (0.0,) * (dim - 2), (depth_dx * dx,) * (dim - 2)  # the periodic depth (3D only)
+    params = SimParams(**{**base, "domain_lo": (0.0, -(layers + 1) * dx) + z0,
+                          "domain_hi": (width, gap + (layers + 1) * dx) + z1,
+                          "periodic": (True, False) + (True,) * (dim - 2)})
+    liquid = geometry.lattice_box((0.5 * (width - length), 0.0) + z0, (0.5 * (width + length), gap) + z1, dx)
+    walls = np.vstack([geometry.lattice_box((0.0, -layers * dx) + z0, (width, 0.0) + z1, dx),
+                       geometry.lattice_box((0.0, gap) + z0, (width, gap + layers * dx) + z1, dx)])
     x = np.vstack([liquid, walls])
     kind = np.r_[np.full(len(liquid), LIQUID), np.full(len(walls), WALL)].astype(np.int32)
     return Simulation(params, x, kind), (0.0, gap)

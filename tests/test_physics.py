@@ -145,6 +145,26 @@ def test_sessile_contact_line_moves(ti_cpu):
     assert a1 > 1.2 * a0
 
 
+def test_plate_bridge_3d_is_the_2d_bridge_extruded(ti_cpu):
+    """The 3D plate bridge (the wetting map's geometry with 3D pair sums) is the 2D bridge repeated over 14 dx of
+    periodic depth: the same liquid and wall rows, periodic along x and z, and the arc fit reads its rectangular
+    start as 90° on both menisci, as in 2D."""
+    from taichi_isph.particles import LIQUID
+
+    sims = {d: scenarios.plate_bridge(60.0, gap_dx=12, dim=d) for d in (2, 3)}
+    (s2, plates), (s3, plates3) = sims[2], sims[3]
+    assert plates3 == plates and s3.params.periodic == (True, False, True)
+    assert s3.params.domain_hi[2] == pytest.approx(14 * s3.params.dx)
+    assert s3.n == 14 * s2.n
+    k2, k3 = s2.state()["kind"], s3.state()["kind"]
+    assert (k3 == LIQUID).sum() == 14 * (k2 == LIQUID).sum()
+    x3 = s3.liquid_positions()
+    for theta in observers.contact_angle_bridge(x3, plates3, s3.params.dx):
+        assert theta == pytest.approx(90.0, abs=1e-6)
+    with pytest.raises(ValueError, match="dim=4 not allowed"):
+        scenarios.plate_bridge(60.0, dim=4)
+
+
 @pytest.mark.parametrize("dt_safety", [1.0, 0.75])
 @pytest.mark.parametrize(("theta", "beta"), [(90.0, 0.097), (150.0, None)])
 def test_nonwetting_tall_bridge_is_stable(ti_cpu, dt_safety, theta, beta):

@@ -44,7 +44,8 @@ SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", BETAS),
 
 
 def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX,
-                      wall_pressure: str = "solved") -> dict:
+                      wall_pressure: str = "solved", dim: int = 2) -> dict:
+    """θ of a plate bridge (``scenarios.plate_bridge``; in 3D periodic along z, straight contact lines) at β."""
     from taichi_isph import observers, scenarios
     from taichi_isph import runtime as rt
     from taichi_isph.simulation import Observer
@@ -53,7 +54,7 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx:
     young = math.degrees(math.acos(max(-1.0, min(1.0, 2 * beta - 1))))
     # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
     sim, plates = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta, mu=MU,
-                                         wall_pressure=wall_pressure)
+                                         wall_pressure=wall_pressure, dim=dim)
     dx = sim.params.dx
     tc = scenarios.capillary_time(1000.0, 0.072, 0.5 * gap_dx * dx)
     hist = []
@@ -62,7 +63,8 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx:
     h = np.array(hist)
     last = h[h[:, 0] >= (2.0 / 3.0) * h[-1, 0], 1:].ravel()
     return {"beta": beta, "theta_young": young, "theta_measured": float(last.mean()), "theta_std": float(last.std()),
-            "lifted_off": False, "steps": sim.steps, "geometry": f"plate bridge, gap {gap_dx} dx"}
+            "lifted_off": False, "steps": sim.steps, "geometry": f"{dim}D plate bridge, gap {gap_dx} dx",
+            "wall_time_s": sim.wall_time}
 
 
 def main(argv=None) -> int:
