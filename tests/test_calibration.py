@@ -127,3 +127,11 @@ def test_cylinder_lattice_and_box(bubble):
         assert len(x) == pytest.approx(n_box - n_rod, rel=0.01)
     else:
         assert len(x) == pytest.approx(n_rod, rel=0.01)
+
+
+def test_laplace_case_refuses_a_cylinder_in_2d():
+    from validation.laplace import Params
+
+    assert Params(dim=3, shape="cylinder_bubble").shape == "cylinder_bubble"
+    with pytest.raises(ValueError, match="a cylinder in 3D only"):
+        Params(dim=2, shape="cylinder")
