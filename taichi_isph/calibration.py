@@ -65,66 +65,71 @@ def cylinder_params(radius: float, dx: float, bubble: bool = False, length_dx: i
 def static_drop_pressure(params: SimParams, radius: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
                          progress: bool = False, max_steps: int | None = None) -> dict:
     """Centre pressure of a lattice ball of ``radius`` after relaxing; mean over ``average_tcap`` (NaN if
-    ``max_steps`` ends the run before then)."""
-    centre = np.asarray(params.domain_hi) / 2.0
-    x = geometry.ball(centre, radius, params.dx)
-
-    def probe(xl):  # within R/2 of the centre of mass
-        return np.linalg.norm(xl - xl.mean(axis=0), axis=1) < 0.5 * radius
-
-    return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
+    ``max_steps`` ends the run before then). The probe is the liquid within R/2 of the centre of mass."""
+    x = geometry.ball(np.asarray(params.domain_hi) / 2.0, radius, params.dx)
+    return _static_pressure(params, x, radius, _core_probe(radius, params.dim), relax_tcap, average_tcap, progress,
+                            max_steps)
 
 
 def static_bubble_pressure(params: SimParams, radius: float, relax_tcap: float = 2.0, average_tcap: float = 1.0,
                            progress: bool = False, max_steps: int | None = None) -> dict:
     """Pressure of the liquid around a bubble of ``radius`` in a periodic box (``bubble_params``): the lattice
-    with a ball cut out, relaxed as :func:`static_drop_pressure`; the probe is the liquid farther than
-    R + max(r_c, 2h) + 3 dx from the box centre (minimum image), where it is flat. Returned as ``p_centre``
-    too, so that drops and bubbles fit alike (``laplace_fit`` with the bubble's radius negative)."""
-    lo = np.asarray(params.domain_lo, float)
-    span = np.asarray(params.domain_hi, float) - lo
-    centre = lo + 0.5 * span
-    grid = geometry.lattice_box(lo, lo + span, params.dx)
-    x = grid[np.linalg.norm(grid - centre, axis=1) >= radius]
-    far = radius + max(params.rc, 2.0 * params.h) + 3.0 * params.dx
-
-    def probe(xl):
-        d = xl - centre
-        d -= span * np.round(d / span)
-        return np.linalg.norm(d, axis=1) > far
-
-    return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
+    with a ball cut out, relaxed as :func:`static_drop_pressure`; the probe is the far liquid (:func:`_far_probe`),
+    where it is flat. Returned as ``p_centre`` too, so that drops and bubbles fit alike (``laplace_fit`` with the
+    bubble's radius negative)."""
+    x, centre = _lattice_cut(params, radius, params.dim, inside=False)
+    return _static_pressure(params, x, radius, _far_probe(params, radius, centre), relax_tcap, average_tcap,
+                            progress, max_steps)
 
 
 def cylinder_points(params: SimParams, radius: float, bubble: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The lattice points of :func:`cylinder_params`' box within (a rod) or beyond (a void) ``radius`` of the box's
     axis along z, and that axis's (x, y)."""
-    lo = np.asarray(params.domain_lo, float)
-    hi = np.asarray(params.domain_hi, float)
-    axis = 0.5 * (lo[:2] + hi[:2])
-    grid = geometry.lattice_box(lo, hi, params.dx)
-    inside = np.linalg.norm(grid[:, :2] - axis, axis=1) < radius
-    return (grid[~inside] if bubble else grid[inside]), axis
+    return _lattice_cut(params, radius, 2, inside=not bubble)
 
 
 def static_cylinder_pressure(params: SimParams, radius: float, bubble: bool = False, relax_tcap: float = 0.4,
                              average_tcap: float = 0.2, progress: bool = False, max_steps: int | None = None) -> dict:
     """The Laplace pressure of a cylinder (``cylinder_params``), Δp = σ/R: 3D pair sums on an interface curved in
-    one direction only. A rod's probe is the liquid within R/2 of its axis, a void's the liquid farther than
-    R + max(r_c, 2h) + 3 dx from it (minimum image), as :func:`static_drop_pressure` and
-    :func:`static_bubble_pressure` in the (x, y) cross-section."""
+    one direction only. The probes are those of :func:`static_drop_pressure` (a rod) and
+    :func:`static_bubble_pressure` (a void) in the (x, y) cross-section."""
     x, axis = cylinder_points(params, radius, bubble)
-    span = np.asarray(params.domain_hi, float) - np.asarray(params.domain_lo, float)
+    probe = _far_probe(params, radius, axis) if bubble else _core_probe(radius, 2)
+    return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
+
+
+def _lattice_cut(params: SimParams, radius: float, n_axes: int, inside: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The lattice of the box of ``params`` cut at ``radius`` from its centre, the distance taken over the first
+    ``n_axes`` axes (all: a ball; two: a cylinder along z): the points within it (``inside``) or beyond, and that
+    centre."""
+    lo = np.asarray(params.domain_lo, float)
+    hi = np.asarray(params.domain_hi, float)
+    centre = (lo + 0.5 * (hi - lo))[:n_axes]
+    grid = geometry.lattice_box(lo, hi, params.dx)
+    within = np.linalg.norm(grid[:, :n_axes] - centre, axis=1) < radius
+    return (grid[within] if inside else grid[~within]), centre
+
+
+def _core_probe(radius: float, n_axes: int):
+    """The liquid within R/2 of its centre of mass over the first ``n_axes`` axes (a drop's or a rod's core)."""
+    def probe(xl):
+        core = xl[:, :n_axes]
+        return np.linalg.norm(core - core.mean(axis=0), axis=1) < 0.5 * radius
+    return probe
+
+
+def _far_probe(params: SimParams, radius: float, centre: np.ndarray):
+    """The liquid farther than R + max(r_c, 2h) + 3 dx from ``centre`` (minimum image over its axes): a void's
+    flat far field."""
+    n = len(centre)
+    span = (np.asarray(params.domain_hi, float) - np.asarray(params.domain_lo, float))[:n]
     far = radius + max(params.rc, 2.0 * params.h) + 3.0 * params.dx
 
     def probe(xl):
-        if not bubble:
-            return np.linalg.norm(xl[:, :2] - xl[:, :2].mean(axis=0), axis=1) < 0.5 * radius
-        d = xl[:, :2] - axis
-        d -= span[:2] * np.round(d / span[:2])
+        d = xl[:, :n] - centre
+        d -= span * np.round(d / span)
         return np.linalg.norm(d, axis=1) > far
-
-    return _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps)
+    return probe
 
 
 def _static_pressure(params, x, radius, probe, relax_tcap, average_tcap, progress, max_steps) -> dict:

@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=1, help="CPU threads per worker (default 1)")
     ap.add_argument("--dry-run", action="store_true", help="print the entries, do not write calibration.json")
     args = ap.parse_args(argv)
-    from taichi_isph.calibration import TABLE, drop_params, fit_runs
+    from taichi_isph.calibration import TABLE, curvature_sign, drop_params, fit_runs
     from taichi_isph.io import atomic_write_json
 
     table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
@@ -74,10 +74,11 @@ def main(argv=None) -> int:
             continue
         kw = dict(profile=profile, rc_over_dx=rc, h_over_dx=h, kappa=1.0)
         jobs = [(shape, r) for shape in shapes for r in radii]
-        both_signs = any(shape.endswith("bubble") for shape in shapes)
+        both_signs = any(curvature_sign(shape) < 0 for shape in shapes)
         if both_signs:  # a set fitted over both signs of the curvature is checked on the flat slab
             jobs.append(("slab", 0))
-        jobs.sort(key=lambda j: (j[0].endswith("bubble"), j[1]), reverse=True)  # the costliest first
+        # the costliest first: the voids (their periodic boxes), then the larger radii
+        jobs.sort(key=lambda j: (j[0] != "slab" and curvature_sign(j[0]) < 0, j[1]), reverse=True)
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
             out = pool.starmap(_job, [(args.arch, args.threads, shape, dim, r, relax, average, kw)
                                       for shape, r in jobs])

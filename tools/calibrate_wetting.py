@@ -38,9 +38,14 @@ MU = 0.02  # [Pa s]
 T_CAPS = 10.0
 # Only the engine default is calibrated: the paper's cosine profile runs with Young's eq. 6, as in the
 # paper (its measured θ(β), pinned, is kept in tools/wetting_cosine_2d.json for the record).
-# (name, dim, profile, r_c/dx, h/dx, SimParams.wall_pressure, β values)
-SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", BETAS),
-        ("smooth-2d-local", 2, "smooth", 6.0, 2.0, "local", BETAS_LOCAL)]
+# 3D (docs/measurements.md, "A 3D plate bridge"): eq. 6's 30° wall (β = 0.933) reads 19.8° on a 3D bridge and
+# 24–26° on the 2D ones, so 3D has its own map; the points span 30–150° with a margin on both ends
+BETAS_3D = (0.92, 0.86, 0.8, 0.7, 0.6, 0.5, 0.35, 0.2)
+GAP_DX_3D = 20  # 3.3 r_c: the 2D bridge at 20 dx reads the map's 30 dx within its scatter (26.0 ± 7.4° vs 24.2 ± 3.6°)
+# (name, dim, profile, r_c/dx, h/dx, SimParams.wall_pressure, gap [dx], β values)
+SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", GAP_DX, BETAS),
+        ("smooth-2d-local", 2, "smooth", 6.0, 2.0, "local", GAP_DX, BETAS_LOCAL),
+        ("smooth-3d", 3, "smooth", 6.0, 2.0, "solved", GAP_DX_3D, BETAS_3D)]
 
 
 def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX,
@@ -76,25 +81,34 @@ def main(argv=None) -> int:
     from taichi_isph.calibration import TABLE
     from taichi_isph.io import atomic_write_json
 
-    for name, dim, profile, rc, h, wall_pressure, set_betas in SETS:
+    for name, dim, profile, rc, h, wall_pressure, gap, set_betas in SETS:
         if args.only and name not in args.only:
             continue
         betas = list(args.betas or set_betas)
+        runs = [(profile, b, T_CAPS, gap, wall_pressure, dim) for b in betas]
+        points = []
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
-            points = pool.starmap(equilibrium_angle, [(profile, b, T_CAPS, GAP_DX, wall_pressure) for b in betas])
-        for pt in points:
-            print(json.dumps({"set": name, **pt}), flush=True)
-        table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
-        table.setdefault("wetting", [])
-        if args.betas:  # merge with the points already measured
-            old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
-            points = sorted([p for p in old if p["beta"] not in args.betas] + points, key=lambda p: -p["beta"])
-        table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
-            "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
-            "wall_pressure": wall_pressure, "points": points,
-            "command": f"python tools/calibrate_wetting.py --only {name}", "date": datetime.date.today().isoformat()}]
-        atomic_write_json(TABLE, table)
+            # each point is stored as it ends, so a killed calibration keeps the points it finished
+            for pt in pool.imap_unordered(_angle, runs):
+                print(json.dumps({"set": name, **pt}), flush=True)
+                points.append(pt)
+                table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
+                table.setdefault("wetting", [])
+                old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
+                done = {p["beta"] for p in points}
+                # a partial (--betas) run merges with the points already measured; a full one replaces them
+                kept = [p for p in old if p["beta"] not in done] if args.betas else []
+                table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
+                    "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
+                    "wall_pressure": wall_pressure, "points": sorted(kept + points, key=lambda p: -p["beta"]),
+                    "command": f"python tools/calibrate_wetting.py --only {name}",
+                    "date": datetime.date.today().isoformat()}]
+                atomic_write_json(TABLE, table)
     return 0
+
+
+def _angle(run: tuple) -> dict:
+    return equilibrium_angle(*run)
 
 
 if __name__ == "__main__":

@@ -69,7 +69,6 @@ ASSUMPTIONS = [
     "Δp = σ/R (c = 1).",
 ]
 
-_SHAPES = ("drop", "bubble", "cylinder", "cylinder_bubble", "slab")
 _DX = 1e-5  # the calibration's spacing (calibration.drop_params; its σ = 0.072 N/m comes back as sigma_in)
 
 
@@ -87,11 +86,14 @@ class Params:
     max_steps: int = 0  # stop each drop after this many steps (0: no limit; the ci build check only)
 
     def __post_init__(self):
+        from taichi_isph.calibration import SHAPES  # shape: (curvature sign, Laplace factor per dim; None: no such)
+
         radii = tuple(self.radii_dx) if isinstance(self.radii_dx, list | tuple) else ()
         checks = [
             ("dim", self.dim in (2, 3), "2 or 3"),
-            ("shape", self.shape in _SHAPES and (self.dim == 3 or not self.shape.startswith("cylinder")),
-             f"one of {', '.join(map(repr, _SHAPES))} (a cylinder in 3D only)"),
+            ("shape", self.shape == "slab" or (self.shape in SHAPES and self.dim in (2, 3)
+                                                and SHAPES[self.shape][1][self.dim - 2] is not None),
+             f"one of {', '.join(map(repr, (*SHAPES, 'slab')))} (a cylinder in 3D only)"),
             ("slab_dx", isinstance(self.slab_dx, list | tuple) and len(self.slab_dx) == 2
              and all(isinstance(v, int) and v >= 24 for v in self.slab_dx), "two integers >= 24 (width, thickness)"),
             ("radii_dx", len(radii) >= 3 and all(isinstance(r, int | float) and 3 <= r <= 60 for r in radii)
