@@ -162,9 +162,6 @@ def kirkwood_buff_sigma(sim, normal_axis: int | None = None, state: dict | None 
     ``sim.state()``)."""
     from scipy.spatial import cKDTree
 
-    from . import kernels
-    from .capillary import get_profile
-
     sp = sim.params
     dim, n_ax = sp.dim, (sp.dim - 1 if normal_axis is None else normal_axis)
     lo, hi = np.asarray(sp.domain_lo, float), np.asarray(sp.domain_hi, float)
@@ -179,17 +176,26 @@ def kirkwood_buff_sigma(sim, normal_axis: int | None = None, state: dict | None 
     i, j = pairs[:, 0], pairs[:, 1]
     r = x[i] - x[j]
     r -= np.where(np.asarray(sp.periodic), span, 0.0) * np.round(r / span)
-    d = np.linalg.norm(r, axis=1)
-    q = np.maximum(d / sp.rc, 1e-9)
-    f_pair = np.where(d < sp.rc, sim.strengths.s_ll * get_profile(sp.profile).shape(np.minimum(q, 1.0)) / q / sp.rc,
-                      0.0)
-    f_pres = np.where(d < 2.0 * sp.h, -sp.mass**2 / sp.rho0**2 * (p[i] + p[j]) * kernels.dw_dr_np(d, sp.h, dim) / d,
-                      0.0)  # F_ij = f r_ij on i (positive: repulsive)
+    f_pair, f_pres = central_pair_forces(sp, sim.strengths.s_ll, np.linalg.norm(r, axis=1), p[i] + p[j])
     area = float(np.prod([span[a] for a in range(dim) if a != n_ax]))
     tang = [a for a in range(dim) if a != n_ax]
     aniso = r[:, n_ax] ** 2 - (r[:, tang] ** 2).sum(axis=1) / (dim - 1)
     part = {k: float((f * aniso).sum() / (2.0 * area)) for k, f in (("pair", f_pair), ("pressure", f_pres))}
     return {"sigma": part["pair"] + part["pressure"], "sigma_pair": part["pair"], "sigma_pressure": part["pressure"]}
+
+
+def central_pair_forces(sp: SimParams, strength: float, d: np.ndarray, p_sum: np.ndarray) -> tuple:
+    """The engine's central pair forces at distances ``d`` [m], as f with F_ij = f r_ij on i (positive: repulsive):
+    the pairwise force (eq. 3) of ``strength`` (s_ll or s_sl) and the symmetric pressure gradient's pair
+    −m² (p_i + p_j)/ρ0² W'(d)/d (paper eq. 2; ``p_sum`` = p_i + p_j). NumPy, for the diagnostics that sum them."""
+    from . import kernels
+    from .capillary import get_profile
+
+    q = np.maximum(d / sp.rc, 1e-9)
+    f_pair = np.where(d < sp.rc, strength * get_profile(sp.profile).shape(np.minimum(q, 1.0)) / q / sp.rc, 0.0)
+    f_pres = np.where(d < 2.0 * sp.h,
+                      -sp.mass**2 / sp.rho0**2 * p_sum * kernels.dw_dr_np(d, sp.h, sp.dim) / np.maximum(d, 1e-30), 0.0)
+    return f_pair, f_pres
 
 
 def slab_params(dim: int, width: float, thickness: float, dx: float, **kw) -> SimParams:

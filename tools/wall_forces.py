@@ -35,13 +35,12 @@ def wall_pair_forces(sim, walls: np.ndarray, state: dict | None = None) -> tuple
     from scipy.spatial import cKDTree
 
     from taichi_isph import kernels
-    from taichi_isph.capillary import get_profile
+    from taichi_isph.calibration import central_pair_forces
     from taichi_isph.particles import LIQUID
 
     sp = sim.params
     rc, h, m, dim = sp.rc, sp.h, sp.mass, sp.dim
-    shape = get_profile(sp.profile).shape
-    c_visc, c_p = m * 2.0 * sp.mu / sp.rho0**2, m / sp.rho0**2
+    c_visc = m * 2.0 * sp.mu / sp.rho0**2
     g = np.asarray(sp.gravity, dtype=float)
     st = state if state is not None else sim.state()
     x, v, pr, kind = st["x"], st["v"], st["p"], st["kind"]
@@ -53,12 +52,12 @@ def wall_pair_forces(sim, walls: np.ndarray, state: dict | None = None) -> tuple
         i, j = liq[li], walls[np.asarray(js)]
         r = x[i] - x[j]
         d = np.linalg.norm(r, axis=1)
-        q = np.clip(d / rc, 1e-9, 1.0)
-        out[li, 0] = (np.where(d < rc, sim.strengths.s_sl * shape(q) / q / rc, 0.0)[:, None] * r).sum(0)
-        gw = np.where(d < 2.0 * h, kernels.dw_dr_np(d, h, dim) / np.maximum(d, 1e-30), 0.0)
         # local: p_w^(i) = β_w p_i + ρ (g − a_w)·(x_w − x_i), fixed walls (a_w = 0); solved: the wall's own p
         pj = sim.pressure.wall_share * pr[i] - sp.rho0 * (r @ g) if sp.wall_pressure == "local" else pr[j]
-        out[li, 1] = ((-m * c_p * (pr[i] + pj) * gw)[:, None] * r).sum(0)
+        f_adh, f_pres = central_pair_forces(sp, sim.strengths.s_sl, d, pr[i] + pj)
+        out[li, 0] = (f_adh[:, None] * r).sum(0)
+        out[li, 1] = (f_pres[:, None] * r).sum(0)
+        gw = np.where(d < 2.0 * h, kernels.dw_dr_np(d, h, dim) / np.maximum(d, 1e-30), 0.0)
         out[li, 2] = ((m * c_visc * d**2 * gw / (d**2 + 0.01 * h * h))[:, None] * (v[i] - v[j])).sum(0)
     return liq, out
 
