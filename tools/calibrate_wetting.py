@@ -95,16 +95,21 @@ def main(argv=None) -> int:
                 table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
                 table.setdefault("wetting", [])
                 old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
-                done = {p["beta"] for p in points}
-                # a partial (--betas) run merges with the points already measured; a full one replaces them
-                kept = [p for p in old if p["beta"] not in done] if args.betas else []
                 table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
                     "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
-                    "wall_pressure": wall_pressure, "points": sorted(kept + points, key=lambda p: -p["beta"]),
+                    "wall_pressure": wall_pressure, "points": merge_points(old, points, bool(args.betas)),
                     "command": f"python tools/calibrate_wetting.py --only {name}",
                     "date": datetime.date.today().isoformat()}]
                 atomic_write_json(TABLE, table)
     return 0
+
+
+def merge_points(old: list[dict], new: list[dict], partial: bool) -> list[dict]:
+    """A set's points after ``new`` were measured, by descending β: a partial run (``--betas``) replaces only the
+    points at its β values and keeps the rest; a full run replaces them all."""
+    done = {p["beta"] for p in new}
+    kept = [p for p in old if p["beta"] not in done] if partial else []
+    return sorted(kept + list(new), key=lambda p: -p["beta"])
 
 
 def _angle(run: tuple) -> dict:
