@@ -27,6 +27,7 @@ class SimParams:
     h_over_dx: float | None = None            # smoothing length h/dx (None: the profile's recommendation)
     rc_over_dx: float | None = None           # pairwise cutoff r_c/dx (None: the profile's recommendation)
     wetting: str = "calibrated"               # s_sl from the measured θ(β) map where one exists, else eq. 6; or "young"
+    #   (the maps are measured on fixed WALL particles: grains, BODY, carry another wall pressure, so no map is theirs)
     adhesion_ratio: float | None = None       # β = s_sl/s_ll set directly (overrides theta_deg; calibration)
     wall_pressure: str = "solved"             # WALL pressure: "solved" with the liquid (share of its neighbours'),
     #   or "local" (each pair takes the liquid particle's own: no force along a flat wall; pressure.py); each has

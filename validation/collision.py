@@ -44,7 +44,9 @@ ASSUMPTIONS = [
     "stiffness giving a 1 % overlap at 5 m/s; physics.md §7): every loss in e comes from the liquid. "
     "The paper does not say how its grains touch.",
     "Contact angle θ = 60° on both grains (not stated; hydrophilic and still a drop several particles high "
-    "at ci), Young's eq. 6 for the adhesion (the engine's default falls back to it: its θ(β) map is 2D only). "
+    "at ci), Young's eq. 6 for the adhesion (wetting='young', the paper's relation): the engine's θ(β) maps are "
+    "measured on fixed walls with their share of the liquid pressure, and the grains' shells carry another wall "
+    "pressure (Adami's form with the pairwise term, pressure.py), so no map applies to them. "
     "The 2D sessile drops read 66.8° for 60° with eq. 6 (contact_angle, wetting=young): that error carries over.",
     "Initial drop: the equilibrium spherical lens of that volume and angle on the wet sphere "
     "(geometry.lens_on_sphere), on the side facing the dry sphere, relaxed for relax_tcap capillary times "
@@ -77,6 +79,7 @@ class Params:
     mu: float = 1.0e-3  # [Pa s]
     sigma: float = 0.071  # [N/m]
     theta0: float = 60.0  # contact angle on both grains [deg]
+    wetting: str = "young"  # β = s_sl/s_ll by Young's eq. 6 (see ASSUMPTIONS); "calibrated": the θ(β) map
     v0: float = 5.0  # approach speed of the dry sphere [m/s]
     e_dry: float = 1.0  # dry restitution of the DEM contact
     dx: float = 1.0e-6  # particle spacing [m]
@@ -102,6 +105,7 @@ class Params:
             ("mu", self.mu > 0, "mu > 0"),
             ("sigma", self.sigma > 0, "sigma > 0"),
             ("theta0", 0.0 < self.theta0 < 180.0, "0 < theta0 < 180"),
+            ("wetting", self.wetting in ("young", "calibrated"), "'young' or 'calibrated'"),
             ("v0", self.v0 > 0, "v0 > 0 m/s"),
             ("e_dry", 0.0 < self.e_dry <= 1.0, "0 < e_dry <= 1"),
             ("dx", 0 < self.dx <= 0.1 * self.grain_diameter, "0 < dx <= grain_diameter/10"),
@@ -163,7 +167,7 @@ def rupture_willett(p: Params, volume: float) -> float:
 def _sim_params(p: Params, lo, hi):
     from taichi_isph.params import SimParams
 
-    return SimParams(dim=3, dx=p.dx, rho0=p.rho, mu=p.mu, sigma=p.sigma, theta_deg=p.theta0,
+    return SimParams(dim=3, dx=p.dx, rho0=p.rho, mu=p.mu, sigma=p.sigma, theta_deg=p.theta0, wetting=p.wetting,
                      gravity=(0.0, 0.0, 0.0), profile=p.profile, dt_safety=p.dt_safety,
                      domain_lo=tuple(lo), domain_hi=tuple(hi), periodic=(False, False, False))
 

@@ -38,8 +38,9 @@ ASSUMPTIONS = [
     "(We = ρ v0² 2R_d/σ = 17.6, Oh = μ/√(ρσR_d) = 0.024): at We ≈ 1 the Laplace pressure of the bulge "
     "emerging below a gap of a few μm (≈ 2σ/(g/2)) exceeds the drop's dynamic pressure and it would not "
     "drain; at We ≈ 18 it does.",
-    "Gap between the sphere surfaces g = R/2 = 12.5 μm; contact angle θ = 30° (Young's eq. 6: the engine's "
-    "θ(β) maps are 2D only). The grains' wall pressure (Adami's with the pairwise term, pressure.py) made a "
+    "Gap between the sphere surfaces g = R/2 = 12.5 μm; contact angle θ = 30° (Young's eq. 6, wetting='young': "
+    "the engine's θ(β) maps are measured on fixed walls with their share of the liquid pressure, which the "
+    "grains' shells do not carry). The grains' wall pressure (Adami's with the pairwise term, pressure.py) made a "
     "flat 2D wall of eq. 6's 30° read 46–49° in every geometry measured (2026-12-13/14, docs/measurements.md, "
     "the wetting note): expect the grains to wet less than 30°.",
     "Gravity 9.81 m/s² downwards (Bond number ρ g R²/σ = 9e-5: inertia and capillarity dominate).",
@@ -72,6 +73,7 @@ class Params:
     mu: float = 1.0e-3  # [Pa s]
     sigma: float = 0.071  # [N/m]
     theta0: float = 30.0  # contact angle on the grains [deg]
+    wetting: str = "young"  # β = s_sl/s_ll by Young's eq. 6 (see ASSUMPTIONS); "calibrated": the θ(β) map
     g: float = 9.81  # [m/s²]
     dx: float = 2.5e-6  # particle spacing [m]
     profile: str = "smooth"
@@ -94,6 +96,7 @@ class Params:
             ("mu", self.mu > 0, "mu > 0"),
             ("sigma", self.sigma > 0, "sigma > 0"),
             ("theta0", 0.0 < self.theta0 < 180.0, "0 < theta0 < 180"),
+            ("wetting", self.wetting in ("young", "calibrated"), "'young' or 'calibrated'"),
             ("g", self.g >= 0, "g >= 0"),
             ("dx", 0 < self.dx <= 0.1 * self.grain_diameter, "0 < dx <= grain_diameter/10"),
             ("profile", self.profile in ("smooth", "cosine"), "'smooth' or 'cosine'"),
@@ -141,7 +144,7 @@ def build(p: Params):
     R = 0.5 * p.grain_diameter
     Rd = p.drop_radius_over_r * R
     xc = R + 0.5 * p.gap_over_r * R
-    base = dict(dim=3, dx=p.dx, rho0=p.rho, mu=p.mu, sigma=p.sigma, theta_deg=p.theta0,
+    base = dict(dim=3, dx=p.dx, rho0=p.rho, mu=p.mu, sigma=p.sigma, theta_deg=p.theta0, wetting=p.wetting,
                 gravity=(0.0, 0.0, -p.g), profile=p.profile, dt_safety=p.dt_safety,
                 periodic=(False, False, False))
     probe = SimParams(**base, domain_lo=(0.0,) * 3, domain_hi=(1.0,) * 3)
