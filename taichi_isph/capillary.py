@@ -122,13 +122,15 @@ def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: flo
                   mode: str = "calibrated", wall_pressure: str = "solved") -> tuple[float, bool]:
     """β = s_sl/s_ll for a contact angle θ: with mode="calibrated" (the default) the measured map θ(β) of
     the profile and dimension (monotone interpolation in cos θ, tools/calibrate_wetting.py), Young's eq. 6
-    where no map exists (3D, the cosine profile) or with mode="young". Returns (β, from_map).
+    where no map exists (the cosine profile) or with mode="young". Returns (β, from_map).
 
     Why a map (physics.md §11): eq. 6 is off by −5° at 30° to +35° at 150° in this model (plate bridges with
     the walls' pressure share of pressure.py, 2026-12-18; with the earlier pairwise-acceleration extrapolation a
     30° wall read ≈ 47°: docs/measurements.md). The map is measured on liquid bridges between two plates 30 dx
-    apart, a geometry no validation case uses (tools/calibrate_wetting.py). Each wall pressure
-    (``SimParams.wall_pressure``) has its own map."""
+    apart in 2D and 20 dx apart in 3D (periodic along the plates, straight contact lines), a geometry no
+    validation case uses (tools/calibrate_wetting.py); 3D has its own map because its pair sums make the same β
+    wet more. Each wall pressure (``SimParams.wall_pressure``) has its own map; the maps are measured on fixed
+    walls (WALL), not on grains (BODY), whose shells carry another wall pressure."""
     pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3), wall_pressure))
     if mode == "young" or not pts:
         return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False

@@ -49,9 +49,22 @@ def test_wetting_map_is_the_default_and_interpolates_its_measured_points():
         assert from_map and b == pytest.approx(beta, rel=1e-9)
     st = capillary.PairStrengths.from_sigma_theta(capillary.SmoothWellProfile, 2, 0.07, 30.0, 6.0, 2.0, 1.0)
     assert st.wetting_calibrated
-    # no map in 3D or for the cosine profile: Young's eq. 6
-    assert capillary.wetting_ratio("smooth", 3, 6.0, 2.0, 60.0) == (pytest.approx(0.75), False)
+    # no map for the cosine profile (its line pins) or with wetting="young": Young's eq. 6
     assert capillary.wetting_ratio("cosine", 2, 4.0, 1.5, 60.0) == (pytest.approx(0.75), False)
+    assert capillary.wetting_ratio("smooth", 3, 6.0, 2.0, 60.0, mode="young") == (pytest.approx(0.75), False)
+
+
+def test_3d_has_its_own_wetting_map():
+    """3D's map is measured on 3D plate bridges (tools/calibrate_wetting.py, set smooth-3d): the 3D pair sums make
+    the same β wet more than in 2D (β = 0.92 reads 23.8° on the 3D bridge, 28.1° on the 2D map's), so a 30° wall
+    takes a smaller β in 3D."""
+    pts = capillary.WETTING[("smooth", 3, 6.0, 2.0, "solved")]
+    for beta, theta in pts[1:-1]:
+        b, from_map = capillary.wetting_ratio("smooth", 3, 6.0, 2.0, theta)
+        assert from_map and b == pytest.approx(beta, rel=1e-9)
+    b3, from_map = capillary.wetting_ratio("smooth", 3, 6.0, 2.0, 30.0)
+    b2, _ = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, 30.0)
+    assert from_map and b3 < b2 - 0.005
 
 
 def test_local_walls_have_their_own_map():

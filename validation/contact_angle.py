@@ -67,12 +67,14 @@ ASSUMPTIONS = [
     "Time step: the engine's limits at dt_safety = 1 (the capillary limit binds, ~900 steps per "
     "t_cap at R0 = 20 dx).",
     "Adhesion: the engine default wetting='calibrated': β = s_sl/s_ll from the measured θ(β) map of the smooth "
-    "profile in 2D (tools/calibrate_wetting.py, taichi_isph/calibration.json), measured on a liquid bridge "
-    "between two plates 30 dx apart; no sessile drop enters it, so these drops verify it. Young's eq. 6 "
+    "profile (tools/calibrate_wetting.py, taichi_isph/calibration.json), measured on a liquid bridge "
+    "between two plates 30 dx apart in 2D; no sessile drop enters it, so these drops verify it. Young's eq. 6 "
     "(the paper's relation) sets walls that read within 5° of their θ up to 70° and 15–37° too high on "
     "hydrophobic walls in this model (docs/measurements.md, the wall's share of the liquid pressure) and runs "
     "with `--set wetting=young`. The paper's cosine profile has no map (its contact line pins, "
-    "tools/wetting_cosine_2d.json) and runs with Young's eq. 6; 3D runs use eq. 6 too (no 3D map).",
+    "tools/wetting_cosine_2d.json) and runs with Young's eq. 6. 3D runs use the smooth profile's 3D map, measured "
+    "on 3D plate bridges 20 dx apart and 14 dx deep (periodic along the plates; since 2026-12-24: until then "
+    "eq. 6, which reads 30 / 60 / 90° as 18 / 54 / 104° on these hemispheres).",
     "Both pairwise profiles at ci and paper: the engine default 'smooth' (r_c = 6 dx, h = 2 dx) and "
     "the paper's 'cosine' (eq. 3; r_c = 4 dx, h = 1.5 dx), each with its own σ calibration; "
     "tolerances are judged on both.",
