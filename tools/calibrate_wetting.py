@@ -1,20 +1,20 @@
 """Measure the equilibrium contact angle θ(β) against the adhesion ratio β = s_sl/s_ll, and store it.
 
-    python tools/calibrate_wetting.py [--only smooth-2d ...] [--jobs 2]
+    python tools/calibrate_wetting.py [--only smooth-2d ...] [--betas 0.35 0.2] [--jobs 2]
 
-Why (physics.md §11): Young's relation s_sl = s_ll (1 + cos θ)/2 (paper eq. 6) assumes that cohesion
-and adhesion scale alike with s. The liquid's σ is lowered by the symmetric pressure gradient acting on its
-bulk pressure (σ_eff ≈ 0.5 σ_mean-field, calibrated), and the walls' pressure (pressure.py: the share β_w of
-the liquid's, plus the hydrostatic extrapolation) is only an approximation of that interaction, so eq. 6 is
-off by −5° at 30° to +35° at 150° (the map below; with the earlier wall pressure, which extrapolated the
-pairwise acceleration instead, a 30° wall read ≈ 46°). As for σ, the map is *measured*, and on a geometry
-that no validation case uses: a 2D liquid bridge between two plates 30 dx apart (scenarios.plate_bridge,
-μ = 0.02 Pa s, 10 capillary times of R = gap/2, both menisci's arc-fit angle from
-observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set for
-a validation angle (until 2026-12-18 μ = 0.005 Pa s for 5 t_cap, at which the hydrophobic bridges sloshed
-by ±8–24°). capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile drops of
-validation/contact_angle.py, the single-wall menisci of validation/capillary_rise.py then verify it.
-Each entry records its command.
+Why (physics.md §11): Young's relation s_sl = s_ll (1 + cos θ)/2 (paper eq. 6) assumes that cohesion and adhesion
+scale alike with s. The liquid's σ is lowered by the symmetric pressure gradient acting on its bulk pressure (σ_eff
+≈ 0.5 σ_mean-field, calibrated), and the walls' pressure (pressure.py: the share β_w of the liquid's, plus the
+hydrostatic extrapolation) is only an approximation of that interaction, so eq. 6 is off by −5° at 30° to +35° at
+150° (the map below; with the earlier wall pressure, which extrapolated the pairwise acceleration instead, a 30°
+wall read ≈ 46°). As for σ, the map is *measured*, and on a geometry that no validation case uses: a 2D liquid
+bridge between two plates 30 dx apart (scenarios.plate_bridge; in 3D its extrusion over 14 dx of periodic depth, 20
+dx apart, set smooth-3d; μ = 0.02 Pa s, 10 capillary times of R = gap/2, both menisci's arc-fit angle from
+observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set for a validation
+angle (until 2026-12-18 μ = 0.005 Pa s for 5 t_cap, at which the hydrophobic bridges sloshed by ±8–24°).
+capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile drops of
+validation/contact_angle.py, the single-wall menisci of validation/capillary_rise.py then verify it. Each entry
+records its command.
 """
 
 import argparse
