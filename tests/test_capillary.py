@@ -42,11 +42,15 @@ def test_young_relation_eq6(theta):
     assert not st.wetting_calibrated
 
 
-def test_wetting_map_is_the_default_and_interpolates_its_measured_points():
-    pts = capillary.WETTING[("smooth", 2, 6.0, 2.0, "solved")]  # measured by tools/calibrate_wetting.py
+@pytest.mark.parametrize("dim, wall_pressure", [(2, "solved"), (2, "local"), (3, "solved")])
+def test_wetting_map_interpolates_its_measured_points(dim, wall_pressure):
+    pts = capillary.WETTING[("smooth", dim, 6.0, 2.0, wall_pressure)]  # measured by tools/calibrate_wetting.py
     for beta, theta in pts[1:-1]:
-        b, from_map = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, theta)
+        b, from_map = capillary.wetting_ratio("smooth", dim, 6.0, 2.0, theta, wall_pressure=wall_pressure)
         assert from_map and b == pytest.approx(beta, rel=1e-9)
+
+
+def test_wetting_map_is_the_default():
     st = capillary.PairStrengths.from_sigma_theta(capillary.SmoothWellProfile, 2, 0.07, 30.0, 6.0, 2.0, 1.0)
     assert st.wetting_calibrated
     # no map for the cosine profile (its line pins) or with wetting="young": Young's eq. 6
@@ -58,10 +62,6 @@ def test_3d_has_its_own_wetting_map():
     """3D's map is measured on 3D plate bridges (tools/calibrate_wetting.py, set smooth-3d): the 3D pair sums make
     the same β wet more than in 2D (β = 0.92 reads 23.8° on the 3D bridge, 28.1° on the 2D map's), so a 30° wall
     takes a smaller β in 3D."""
-    pts = capillary.WETTING[("smooth", 3, 6.0, 2.0, "solved")]
-    for beta, theta in pts[1:-1]:
-        b, from_map = capillary.wetting_ratio("smooth", 3, 6.0, 2.0, theta)
-        assert from_map and b == pytest.approx(beta, rel=1e-9)
     b3, from_map = capillary.wetting_ratio("smooth", 3, 6.0, 2.0, 30.0)
     b2, _ = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, 30.0)
     assert from_map and b3 < b2 - 0.005
@@ -71,9 +71,6 @@ def test_local_walls_have_their_own_map():
     """wall_pressure='local' (pressure.py) reads ≈ 24° more than the solved walls at the same β: its own map,
     which cannot reach below ≈ 42° with β ≤ 1 (docs/measurements.md); outside it, a ValueError naming the range."""
     pts = capillary.WETTING[("smooth", 2, 6.0, 2.0, "local")]
-    for beta, theta in pts[1:-1]:
-        b, from_map = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, theta, wall_pressure="local")
-        assert from_map and b == pytest.approx(beta, rel=1e-9)
     b_local, _ = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, 60.0, wall_pressure="local")
     b_solved, _ = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, 60.0)
     assert b_local > b_solved + 0.05
