@@ -406,6 +406,27 @@ def oscillation_period(t, d) -> float:
     return 2.0 * float(np.mean(np.diff(c))) if len(c) >= 2 else float("nan")
 
 
+def modified_young_fit(base_radius, theta_deg) -> dict:
+    """The size dependence of a 3D sessile drop's angle by the modified Young equation (Gibbs line tension τ; e.g.
+    Amirfazli & Neumann 2004, Adv. Colloid Interface Sci. 110, 121, eq. 1):
+
+        cos θ(a) = cos θ∞ − τ / (σ a)
+
+    fitted by least squares in cos θ to drops of contact-line radius ``base_radius`` (a, any length unit) and angle
+    ``theta_deg``. Returns θ∞ [deg], τ/σ (in a's unit; negative: smaller drops spread more), the fitted angles and
+    the rms residual [deg] (0 for two drops: no check of the form). Needs ≥ 2 distinct radii."""
+    a = np.asarray(base_radius, dtype=float)
+    theta = np.asarray(theta_deg, dtype=float)
+    if a.shape != theta.shape or a.ndim != 1 or np.unique(a).size < 2 or np.any(a <= 0):
+        raise ValueError(f"base_radius={a.tolist()} not allowed; allowed: >= 2 distinct positive radii, one per angle")
+    design = np.c_[np.ones_like(a), -1.0 / a]
+    (cos_inf, tau_over_sigma), *_ = np.linalg.lstsq(design, np.cos(np.radians(theta)), rcond=None)
+    fitted = np.degrees(np.arccos(np.clip(design @ [cos_inf, tau_over_sigma], -1.0, 1.0)))
+    return {"theta_inf_deg": float(np.degrees(np.arccos(np.clip(cos_inf, -1.0, 1.0)))),
+            "tau_over_sigma": float(tau_over_sigma), "fitted_deg": fitted.tolist(),
+            "rms_residual_deg": float(np.sqrt(np.mean((fitted - theta) ** 2)))}
+
+
 def _estimate_dx(x: np.ndarray) -> float:
     d, _ = cKDTree(x).query(x, k=2)
     return float(np.median(d[:, 1]))
