@@ -3,7 +3,9 @@
 Under pytest-xdist (``make test`` runs ``-n JOBS``) each test process takes its share of the cores as Taichi
 threads (one each on a 2-core machine), unless ``TAICHI_ISPH_THREADS`` says otherwise."""
 
+import importlib.util
 import os
+from pathlib import Path
 
 import pytest
 
@@ -30,3 +32,12 @@ def _fresh_taichi_runtime():
     out of them once the suite held ≈ 300 tests (2026-12-18). Module-scoped fixtures are built after this one."""
     runtime.init("cpu", "f64")
     yield
+
+
+def load_tool(name: str):
+    """A script of tools/ (not a package) imported as a module, for its tests."""
+    path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"{name}_tool", path)
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    return tool

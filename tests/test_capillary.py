@@ -217,13 +217,9 @@ def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
 
 def test_wetting_calibration_merges_a_partial_run_and_replaces_on_a_full_one():
     """tools/calibrate_wetting.py stores each point as it ends: a run with --betas replaces only its β values."""
-    import importlib.util
-    from pathlib import Path
+    from conftest import load_tool
 
-    path = Path(__file__).resolve().parents[1] / "tools" / "calibrate_wetting.py"
-    spec = importlib.util.spec_from_file_location("calibrate_wetting_tool", path)
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_tool("calibrate_wetting")
     old = [{"beta": b, "theta_measured": t} for b, t in ((0.9, 30.0), (0.5, 100.0), (0.2, 150.0))]
     new = [{"beta": 0.5, "theta_measured": 104.0}, {"beta": 0.7, "theta_measured": 70.0}]
     merged = tool.merge_points(old, new, partial=True)

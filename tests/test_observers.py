@@ -315,14 +315,11 @@ def test_modified_young_fit_recovers_a_line_tension():
 
 def test_line_tension_tool_groups_runs_by_angle_and_fits_3d_only(tmp_path, capsys):
     """tools/line_tension.py: 3D runs of one θ0 at several radii are fitted, a 2D run and a lone radius are listed."""
-    import importlib.util
     import json
-    from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "tools" / "line_tension.py"
-    spec = importlib.util.spec_from_file_location("line_tension_tool", path)
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    from conftest import load_tool
+
+    tool = load_tool("line_tension")
     base = {"profile": "smooth", "wetting": "calibrated", "wall_pressure": "solved", "start": "auto",
             "adhesion_ratio": None, "dx": 1e-5}
     runs = [(3, 60.0, 10, 128.0), (3, 60.0, 20, 258.0), (3, 90.0, 14, 140.0), (2, 60.0, 20, 300.0)]

@@ -170,15 +170,11 @@ def test_wall_pressure_carries_the_adhesion_share(ti_cpu, beta):
 def _wall_pressure_force_x(sim) -> float:
     """The x-force of the WALL particles' pressure pairs on the liquid right of the drop's axis [N/m]
     (tools/wall_forces.py: the symmetric gradient with the run's wall pressure)."""
-    import importlib.util
-    from pathlib import Path
+    from conftest import load_tool
 
     from taichi_isph.particles import LIQUID, WALL
 
-    path = Path(__file__).resolve().parents[1] / "tools" / "wall_forces.py"
-    spec = importlib.util.spec_from_file_location("wall_forces_tool", path)
-    tool = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(tool)
+    tool = load_tool("wall_forces")
     st = sim.state()
     liq, f = tool.wall_pair_forces(sim, np.flatnonzero(st["kind"] == WALL))
     right = st["x"][liq, 0] > st["x"][st["kind"] == LIQUID, 0].mean()

@@ -3,19 +3,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_tool
 from scipy.integrate import quad
 
-_PATH = Path(__file__).resolve().parents[1] / "tools" / "shear_modulus.py"
-_spec = importlib.util.spec_from_file_location("shear_modulus_tool", _PATH)
-sm = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sm)
+sm = load_tool("shear_modulus")
 
 PARTS = ("pair", "pressure", "total")
 

@@ -36,7 +36,7 @@ def load_runs(folders) -> list[dict]:
             p, m = d["params"], d["measured"]
             runs.append({**{k: p.get(k) for k in GROUP_KEYS}, "radius_dx": p["radius_dx"], "dx": p["dx"],
                          "a_um": m["base_half_width_um"], "fit": m["theta_fit"], "cap": m["theta_cap"],
-                         "drift": m["theta_fit_drift"], "path": str(path)})
+                         "drift": m["theta_fit_drift"]})
     return runs
 
 
