@@ -427,6 +427,47 @@ def modified_young_fit(base_radius, theta_deg) -> dict:
             "rms_residual_deg": float(np.sqrt(np.mean((fitted - theta) ** 2)))}
 
 
+def cap_laplace_pressure(base_radius, theta_deg, dim: int):
+    """Laplace pressure over σ of a sessile cap (2D circular segment, 3D spherical cap) of base half-width a and
+    angle θ: (dim − 1)/R with R = a / sin θ, in 1/(a's unit). Positive for every θ in (0°, 180°)."""
+    if dim not in (2, 3):
+        raise ValueError(f"dim={dim} not allowed; allowed: 2 or 3")
+    a = np.asarray(base_radius, dtype=float)
+    return (dim - 1) * np.sin(np.radians(np.asarray(theta_deg, dtype=float))) / a
+
+
+def pressure_angle_fit(pressure, theta_deg) -> dict:
+    """The contact angle as a function of the liquid's pressure at the line (linear in cos θ):
+
+        cos θ(p) = cos θ_p0 + k p
+
+    fitted by least squares in cos θ to runs of Laplace pressure over σ ``pressure`` (``cap_laplace_pressure``, any
+    inverse length) and angle ``theta_deg``. The alternative reading of :func:`modified_young_fit`'s size
+    dependence: the solved wall pressure's tangential push at the contact line (pressure.py) scales with the
+    liquid's pressure there, so drops (p > 0) and wetting bridges (p < 0) of one wall should lie on one line.
+    Returns θ at p = 0 [deg], k (in p's inverse unit: cos θ per σ-normalised pressure), the fitted angles and the
+    rms residual [deg] (0 for two runs). Needs ≥ 2 distinct pressures."""
+    p = np.asarray(pressure, dtype=float)
+    theta = np.asarray(theta_deg, dtype=float)
+    if p.shape != theta.shape or p.ndim != 1 or np.unique(p).size < 2:
+        raise ValueError(f"pressure={p.tolist()} not allowed; allowed: >= 2 distinct pressures, one per angle")
+    design = np.c_[np.ones_like(p), p]
+    (cos0, slope), *_ = np.linalg.lstsq(design, np.cos(np.radians(theta)), rcond=None)
+    fitted = np.degrees(np.arccos(np.clip(design @ [cos0, slope], -1.0, 1.0)))
+    return {"theta_p0_deg": float(np.degrees(np.arccos(np.clip(cos0, -1.0, 1.0)))), "slope": float(slope),
+            "fitted_deg": fitted.tolist(), "rms_residual_deg": float(np.sqrt(np.mean((fitted - theta) ** 2)))}
+
+
+def plate_bridge_angle(theta_p0_deg: float, slope: float, gap: float) -> float:
+    """The angle that :func:`pressure_angle_fit`'s line predicts for a plate bridge of ``gap`` (its inverse in the
+    fit's pressure unit): the bridge's cylindrical menisci carry p/σ = −2 cos θ / gap, so cos θ = cos θ_p0 +
+    k (−2 cos θ / gap), i.e. cos θ = cos θ_p0 / (1 + 2k/gap) [deg]."""
+    if gap <= 0 or 1.0 + 2.0 * slope / gap <= 0:
+        raise ValueError(f"gap={gap} not allowed with slope={slope}; allowed: gap > 0 and 1 + 2 slope/gap > 0")
+    c = math.cos(math.radians(theta_p0_deg)) / (1.0 + 2.0 * slope / gap)
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
 def _estimate_dx(x: np.ndarray) -> float:
     d, _ = cKDTree(x).query(x, k=2)
     return float(np.median(d[:, 1]))
