@@ -444,7 +444,8 @@ def pressure_angle_fit(pressure, theta_deg) -> dict:
     fitted by least squares in cos θ to runs of Laplace pressure over σ ``pressure`` (``cap_laplace_pressure``, any
     inverse length) and angle ``theta_deg``. The alternative reading of :func:`modified_young_fit`'s size
     dependence: the solved wall pressure's tangential push at the contact line (pressure.py) scales with the
-    liquid's pressure there, so drops (p > 0) and wetting bridges (p < 0) of one wall should lie on one line.
+    liquid's pressure there, so drops (p > 0) and wetting bridges (p < 0) of one wall would lie on one line (measured:
+    they do not once the bridges are wide; docs/measurements.md, "The wetting angle's finite-size dependence").
     Returns θ at p = 0 [deg], k (in p's inverse unit: cos θ per σ-normalised pressure), the fitted angles and the
     rms residual [deg] (0 for two runs). Needs ≥ 2 distinct pressures."""
     p = np.asarray(pressure, dtype=float)

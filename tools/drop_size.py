@@ -9,7 +9,9 @@ the cap angle (a = the drop's base half-width, in dx):
   the drop's Laplace pressure (``observers.cap_laplace_pressure``). With the wetting map's walls (``wetting`` =
   calibrated) it also prints the angle this line predicts for the map's own plate bridge (p/σ = −2 cos θ / gap,
   the gap read from ``calibration.json``; ``observers.plate_bridge_angle``), which by the map's construction reads
-  θ0: drops and bridge on one line means the size dependence is the pressure's;
+  θ0: drops and bridge on one line would mean the size dependence is the pressure's (it predicted the 3D map's
+  20 dx bridges within 2–3°, but not a 30 dx bridge: docs/measurements.md, "The wetting angle's finite-size
+  dependence");
 - **line tension** (3D only; a 2D contact line is a point; ``observers.modified_young_fit``): cos θ = cos θ∞ −
   τ/(σ a), whose straight-lined bridge would read θ∞.
 
