@@ -419,12 +419,17 @@ def modified_young_fit(base_radius, theta_deg) -> dict:
     theta = np.asarray(theta_deg, dtype=float)
     if a.shape != theta.shape or a.ndim != 1 or np.unique(a).size < 2 or np.any(a <= 0):
         raise ValueError(f"base_radius={a.tolist()} not allowed; allowed: >= 2 distinct positive radii, one per angle")
-    design = np.c_[np.ones_like(a), -1.0 / a]
-    (cos_inf, tau_over_sigma), *_ = np.linalg.lstsq(design, np.cos(np.radians(theta)), rcond=None)
-    fitted = np.degrees(np.arccos(np.clip(design @ [cos_inf, tau_over_sigma], -1.0, 1.0)))
-    return {"theta_inf_deg": float(np.degrees(np.arccos(np.clip(cos_inf, -1.0, 1.0)))),
-            "tau_over_sigma": float(tau_over_sigma), "fitted_deg": fitted.tolist(),
-            "rms_residual_deg": float(np.sqrt(np.mean((fitted - theta) ** 2)))}
+    theta_inf, tau_over_sigma, fit = _cos_line_fit(-1.0 / a, theta)
+    return {"theta_inf_deg": theta_inf, "tau_over_sigma": tau_over_sigma, **fit}
+
+
+def _cos_line_fit(x: np.ndarray, theta: np.ndarray):
+    """cos θ = c0 + k x by least squares in cos θ: (θ at x = 0 [deg], k, {fitted_deg, rms_residual_deg})."""
+    design = np.c_[np.ones_like(x), x]
+    (c0, slope), *_ = np.linalg.lstsq(design, np.cos(np.radians(theta)), rcond=None)
+    fitted = np.degrees(np.arccos(np.clip(design @ [c0, slope], -1.0, 1.0)))
+    return (float(np.degrees(np.arccos(np.clip(c0, -1.0, 1.0)))), float(slope),
+            {"fitted_deg": fitted.tolist(), "rms_residual_deg": float(np.sqrt(np.mean((fitted - theta) ** 2)))})
 
 
 def cap_laplace_pressure(base_radius, theta_deg, dim: int):
@@ -452,11 +457,8 @@ def pressure_angle_fit(pressure, theta_deg) -> dict:
     theta = np.asarray(theta_deg, dtype=float)
     if p.shape != theta.shape or p.ndim != 1 or np.unique(p).size < 2:
         raise ValueError(f"pressure={p.tolist()} not allowed; allowed: >= 2 distinct pressures, one per angle")
-    design = np.c_[np.ones_like(p), p]
-    (cos0, slope), *_ = np.linalg.lstsq(design, np.cos(np.radians(theta)), rcond=None)
-    fitted = np.degrees(np.arccos(np.clip(design @ [cos0, slope], -1.0, 1.0)))
-    return {"theta_p0_deg": float(np.degrees(np.arccos(np.clip(cos0, -1.0, 1.0)))), "slope": float(slope),
-            "fitted_deg": fitted.tolist(), "rms_residual_deg": float(np.sqrt(np.mean((fitted - theta) ** 2)))}
+    theta_p0, slope, fit = _cos_line_fit(p, theta)
+    return {"theta_p0_deg": theta_p0, "slope": slope, **fit}
 
 
 def plate_bridge_angle(theta_p0_deg: float, slope: float, gap: float) -> float:
