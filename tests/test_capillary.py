@@ -216,7 +216,8 @@ def test_walk_force_matches_brute_force_and_skips_fixed_walls(ti_cpu, dim):
 
 
 def test_wetting_calibration_merges_a_partial_run_and_replaces_on_a_full_one():
-    """tools/calibrate_wetting.py stores each point as it ends: a run with --betas replaces only its β values."""
+    """tools/calibrate_wetting.py stores each point as it ends: a run with --betas replaces only its β values; each
+    set's bridge gap at β."""
     from conftest import load_tool
 
     tool = load_tool("calibrate_wetting")
@@ -226,3 +227,39 @@ def test_wetting_calibration_merges_a_partial_run_and_replaces_on_a_full_one():
     assert [(p["beta"], p["theta_measured"]) for p in merged] == [(0.9, 30.0), (0.7, 70.0), (0.5, 104.0),
                                                                    (0.2, 150.0)]
     assert [p["beta"] for p in tool.merge_points(old, new, partial=False)] == [0.7, 0.5]
+    # the 3D map's bridges are 30 dx wide on the wetting side (a 20 dx bridge reads 5° too high there), 20 dx beyond
+    gaps = {name: [gap(b) for b in betas] for name, *_, gap, betas in tool.SETS}
+    assert gaps["smooth-3d"] == [30, 30, 20, 20, 20, 20, 20, 20] and set(gaps["smooth-2d"]) == {30}
+
+
+def test_wetting_calibration_merges_points_measured_elsewhere(tmp_path, monkeypatch, capsys):
+    """``--out`` writes each point to its own file (one job per β) and ``--merge`` stores such files into one set, by
+    β; a point whose bridge is not the set's geometry at its β is refused with exit 2, the table left as it was."""
+    import json
+
+    from conftest import load_tool
+
+    from taichi_isph import calibration
+
+    tool = load_tool("calibrate_wetting")
+    table = tmp_path / "calibration.json"
+    table.write_text(json.dumps({"entries": [], "wetting": [{"name": "smooth-3d", "points": [
+        {"beta": b, "theta_measured": t, "geometry": "3D plate bridge, gap 20 dx"} for b, t in ((0.92, 24.0),
+                                                                                               (0.5, 105.0))]}]}))
+    monkeypatch.setattr(calibration, "TABLE", table)
+    measured = {0.92: 18.0, 0.86: 33.0}  # a stand-in for the bridges: --jobs 1 runs in this process
+    monkeypatch.setattr(tool, "equilibrium_angle", lambda profile, beta, t_caps, gap, wp, dim: {
+        "beta": beta, "theta_measured": measured[beta], "geometry": f"{dim}D plate bridge, gap {gap} dx"})
+    out = tmp_path / "points"
+    assert tool.main(["--only", "smooth-3d", "--betas", "0.92", "0.86", "--jobs", "1", "--out", str(out)]) == 0
+    files = [str(out / f"smooth-3d_{b:g}.json") for b in measured]
+    wrong = tmp_path / "wrong.json"  # β = 0.8 belongs to the 20 dx bridges
+    wrong.write_text(json.dumps({"beta": 0.8, "theta_measured": 50.0, "geometry": "3D plate bridge, gap 30 dx"}))
+    before = table.read_text()
+    assert tool.main(["--only", "smooth-3d", "--merge", *files, str(wrong)]) == 2
+    assert "does not belong to set smooth-3d" in capsys.readouterr().err and table.read_text() == before
+    assert tool.main(["--merge", files[0]]) == 2  # which set?
+    assert tool.main(["--only", "smooth-3d", "--merge", *files]) == 0
+    (entry,) = json.loads(table.read_text())["wetting"]
+    assert [(p["beta"], p["theta_measured"]) for p in entry["points"]] == [(0.92, 18.0), (0.86, 33.0), (0.5, 105.0)]
+    assert entry["dim"] == 3 and entry["command"] == "python tools/calibrate_wetting.py --only smooth-3d"

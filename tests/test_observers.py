@@ -358,11 +358,14 @@ def test_drop_size_tool_groups_runs_and_fits_both_readings(tmp_path, capsys):
                           "theta_fit_drift": 0.0}}
         (tmp_path / str(k)).mkdir()
         (tmp_path / str(k) / "run_result.json").write_text(json.dumps(d))
-    maps = [{"dim": 3, "profile": "smooth", "points": [{"geometry": "3D plate bridge, gap 20 dx"}]},
+    wide, narrow = ({"theta_measured": t, "geometry": f"3D plate bridge, gap {g} dx"}
+                    for t, g in ((20.0, 30), (70.0, 20)))
+    maps = [{"dim": 3, "profile": "smooth", "points": [wide, narrow]},
             {"dim": 2, "profile": "smooth", "wall_pressure": "local",
-             "points": [{"geometry": "plate bridge, gap 30 dx"}]}]
+             "points": [{"theta_measured": 50.0, "geometry": "plate bridge, gap 30 dx"}]}]
     gaps = tool.map_gaps({"wetting": maps})
-    assert gaps == {(3, "smooth", "solved"): 20, (2, "smooth", "local"): 30}
+    assert gaps == {(3, "smooth", "solved"): [(20.0, 30), (70.0, 20)], (2, "smooth", "local"): [(50.0, 30)]}
+    assert [tool.bridge_gap(gaps[(3, "smooth", "solved")], t) for t in (30.0, 60.0, 90.0)] == [30, 20, 20]
     assert tool.main([str(tmp_path), "--json", str(tmp_path / "rows.json")]) == 0
     rows = json.loads((tmp_path / "rows.json").read_text())
     assert [(r["dim"], r["theta0"], r["radius_dx"]) for r in rows] == [(2, 60.0, [14, 20]), (3, 60.0, [10, 20]),

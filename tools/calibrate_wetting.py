@@ -1,23 +1,26 @@
 """Measure the equilibrium contact angle θ(β) against the adhesion ratio β = s_sl/s_ll, and store it.
 
     python tools/calibrate_wetting.py [--only smooth-2d ...] [--betas 0.35 0.2] [--jobs 2]
+    python tools/calibrate_wetting.py --only smooth-3d --betas 0.92 --out points/   (one job per β, e.g. on a cluster)
+    python tools/calibrate_wetting.py --only smooth-3d --merge points/smooth-3d_0.92.json ...   (then store them)
 
 Why (physics.md §11): Young's relation s_sl = s_ll (1 + cos θ)/2 (paper eq. 6) assumes that cohesion and adhesion
 scale alike with s. The liquid's σ is lowered by the symmetric pressure gradient acting on its bulk pressure (σ_eff
 ≈ 0.5 σ_mean-field, calibrated), and the walls' pressure (pressure.py: the share β_w of the liquid's, plus the
 hydrostatic extrapolation) is only an approximation of that interaction, so eq. 6 is off by −5° at 30° to +35° at
 150° (the map below; with the earlier wall pressure, which extrapolated the pairwise acceleration instead, a 30°
-wall read ≈ 46°). As for σ, the map is *measured*, and on a geometry that no validation case uses: a 2D liquid
-bridge between two plates 30 dx apart (scenarios.plate_bridge; in 3D its extrusion over 14 dx of periodic depth, 20
-dx apart, set smooth-3d; μ = 0.02 Pa s, 10 capillary times of R = gap/2, both menisci's arc-fit angle from
-observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set for a validation
-angle (until 2026-12-18 μ = 0.005 Pa s for 5 t_cap, at which the hydrophobic bridges sloshed by ±8–24°).
-capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile drops of
+wall read ≈ 46°). As for σ, the map is *measured*, and on a geometry that no validation case uses: a 2D liquid bridge
+between two plates 30 dx apart (scenarios.plate_bridge; in 3D its extrusion over 14 dx of periodic depth, 30 dx apart
+on the wetting side and 20 dx beyond, set smooth-3d; μ = 0.02 Pa s, 10 capillary times of R = gap/2, both menisci's
+arc-fit angle from observers.contact_angle_bridge averaged over the last third), at fixed β values, none of them set
+for a validation angle (until 2026-12-18 μ = 0.005 Pa s for 5 t_cap, at which the hydrophobic bridges sloshed by
+±8–24°). capillary.wetting_ratio() inverts it by monotone interpolation in cos θ. The sessile drops of
 validation/contact_angle.py, the single-wall menisci of validation/capillary_rise.py then verify it. Each entry
 records its command.
 """
 
 import argparse
+import contextlib
 import datetime
 import json
 import math
@@ -41,11 +44,22 @@ T_CAPS = 10.0
 # 3D (docs/measurements.md, "A 3D plate bridge"): eq. 6's 30° wall (β = 0.933) reads 19.8° on a 3D bridge and
 # 24–26° on the 2D ones, so 3D has its own map; the points span 30–150° with a margin on both ends
 BETAS_3D = (0.92, 0.86, 0.8, 0.7, 0.6, 0.5, 0.35, 0.2)
-GAP_DX_3D = 20  # 3.3 r_c: the 2D bridge at 20 dx reads the map's 30 dx within its scatter (26.0 ± 7.4° vs 24.2 ± 3.6°)
-# (name, dim, profile, r_c/dx, h/dx, SimParams.wall_pressure, gap [dx], β values)
-SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", GAP_DX, BETAS),
-        ("smooth-2d-local", 2, "smooth", 6.0, 2.0, "local", GAP_DX, BETAS_LOCAL),
-        ("smooth-3d", 3, "smooth", 6.0, 2.0, "solved", GAP_DX_3D, BETAS_3D)]
+# The 3D bridges' gap (docs/measurements.md, "The wetting angle's finite-size dependence"): at β = 0.898 bridges of
+# 14 / 20 / 30 dx read 34.9 / 29.4 / 24.3°, the 30 dx one (5 r_c, the 2D map's gap in r_c) what the sessile drop
+# reads; so 30 dx on the wetting side, β ≥ 0.86. Below it 20 dx (3.3 r_c, a third of the cost): there 14 and
+# 20 dx agree within their scatter (β = 0.759: 56.5 ± 6.2 / 58.6 ± 2.5°; β = 0.404: 120.3° at 14 dx, the map's 120°).
+GAP_DX_3D, GAP_DX_3D_NARROW, WIDE_FROM_BETA_3D = 30, 20, 0.86
+
+
+def gap_3d(beta: float) -> int:
+    """The 3D map's bridge gap [dx] at β."""
+    return GAP_DX_3D if beta >= WIDE_FROM_BETA_3D else GAP_DX_3D_NARROW
+
+
+# (name, dim, profile, r_c/dx, h/dx, SimParams.wall_pressure, gap [dx] at β, β values)
+SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", lambda beta: GAP_DX, BETAS),
+        ("smooth-2d-local", 2, "smooth", 6.0, 2.0, "local", lambda beta: GAP_DX, BETAS_LOCAL),
+        ("smooth-3d", 3, "smooth", 6.0, 2.0, "solved", gap_3d, BETAS_3D)]
 
 
 def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX,
@@ -77,31 +91,64 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", default=None)
     ap.add_argument("--betas", nargs="*", type=float, default=None, help="measure only these β (merged)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (one Taichi runtime each)")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="POINT.json",
+                    help="store points measured elsewhere (equilibrium_angle's dicts, e.g. one cluster job per β) "
+                         "into the one set named by --only, instead of measuring")
+    ap.add_argument("--out", default=None, metavar="DIR",
+                    help="write each measured point to DIR/<set>_<beta>.json instead of the table (for --merge)")
     args = ap.parse_args(argv)
+    from taichi_isph.io import atomic_write_json
+
+    if args.out:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    sets = [s for s in SETS if not args.only or s[0] in args.only]
+    if args.merge:
+        if len(sets) != 1:
+            print(f"--merge needs --only with one of {[s[0] for s in SETS]}, got {args.only}", file=sys.stderr)
+            return 2
+        points = [json.loads(Path(f).read_text()) for f in args.merge]
+        name, dim, gap = sets[0][0], sets[0][1], sets[0][6]
+        for pt in points:
+            want = f"{dim}D plate bridge, gap {gap(pt['beta'])} dx"
+            if pt.get("geometry") != want:
+                print(f"{pt.get('geometry')!r} at beta={pt['beta']} does not belong to set {name}: allowed {want!r}",
+                      file=sys.stderr)
+                return 2
+        store(sets[0], points, partial=True)
+        return 0
+    for entry in sets:
+        profile, wall_pressure, gap, set_betas = entry[2], entry[5], entry[6], entry[7]
+        runs = [(profile, b, T_CAPS, gap(b), wall_pressure, entry[1]) for b in (args.betas or set_betas)]
+        points = []
+        # one job runs in this process (a cluster job per β); each point is stored as it ends, so a killed
+        # calibration keeps the points it finished
+        pool = multiprocessing.get_context("spawn").Pool(args.jobs) if args.jobs > 1 else None
+        with pool or contextlib.nullcontext():
+            for pt in (pool.imap_unordered(_angle, runs) if pool else map(_angle, runs)):
+                print(json.dumps({"set": entry[0], **pt}), flush=True)
+                points.append(pt)
+                if args.out:
+                    atomic_write_json(Path(args.out) / f"{entry[0]}_{pt['beta']:g}.json", pt)
+                else:
+                    store(entry, points, partial=bool(args.betas))
+    return 0
+
+
+def store(entry: tuple, points: list[dict], partial: bool) -> None:
+    """Write a set's measured ``points`` into calibration.json (atomically), merged as ``merge_points`` says."""
     from taichi_isph.calibration import TABLE
     from taichi_isph.io import atomic_write_json
 
-    for name, dim, profile, rc, h, wall_pressure, gap, set_betas in SETS:
-        if args.only and name not in args.only:
-            continue
-        betas = list(args.betas or set_betas)
-        runs = [(profile, b, T_CAPS, gap, wall_pressure, dim) for b in betas]
-        points = []
-        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
-            # each point is stored as it ends, so a killed calibration keeps the points it finished
-            for pt in pool.imap_unordered(_angle, runs):
-                print(json.dumps({"set": name, **pt}), flush=True)
-                points.append(pt)
-                table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
-                table.setdefault("wetting", [])
-                old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
-                table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
-                    "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
-                    "wall_pressure": wall_pressure, "points": merge_points(old, points, bool(args.betas)),
-                    "command": f"python tools/calibrate_wetting.py --only {name}",
-                    "date": datetime.date.today().isoformat()}]
-                atomic_write_json(TABLE, table)
-    return 0
+    name, dim, profile, rc, h, wall_pressure = entry[:6]
+    table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
+    table.setdefault("wetting", [])
+    old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
+    table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
+        "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
+        "wall_pressure": wall_pressure, "points": merge_points(old, points, partial),
+        "command": f"python tools/calibrate_wetting.py --only {name}",
+        "date": datetime.date.today().isoformat()}]
+    atomic_write_json(TABLE, table)
 
 
 def merge_points(old: list[dict], new: list[dict], partial: bool) -> list[dict]:

@@ -22,6 +22,7 @@ the cap angle (a = the drop's base half-width, in dx):
 
 import argparse
 import json
+import math
 import re
 import sys
 from collections import defaultdict
@@ -52,14 +53,23 @@ def load_runs(folders) -> list[dict]:
 
 
 def map_gaps(table=None) -> dict:
-    """(dim, profile, wall_pressure) → the gap [dx] of the plate bridges its wetting map was measured on."""
+    """(dim, profile, wall_pressure) → [(θ [deg], gap [dx])] of the plate bridges its wetting map was measured on."""
     table = table if table is not None else json.loads(TABLE.read_text())
     gaps = {}
     for entry in table.get("wetting", []):
-        found = {int(g) for pt in entry["points"] for g in re.findall(r"gap (\d+) dx", pt.get("geometry", ""))}
-        if len(found) == 1:
-            gaps[(entry["dim"], entry["profile"], entry.get("wall_pressure", "solved"))] = found.pop()
+        points = [(pt.get("theta_measured"), int(m.group(1))) for pt in entry["points"]
+                  if (m := re.search(r"gap (\d+) dx", pt.get("geometry", "")))]
+        if points:
+            gaps[(entry["dim"], entry["profile"], entry.get("wall_pressure", "solved"))] = points
     return gaps
+
+
+def bridge_gap(points, theta0: float) -> int:
+    """The gap [dx] of the map's bridges at θ0: that of its point nearest θ0 in cos θ (the 3D map's gap depends on β:
+    tools/calibrate_wetting.gap_3d)."""
+    if len({g for _, g in points}) == 1:
+        return points[0][1]
+    return min(points, key=lambda p: abs(math.cos(math.radians(p[0])) - math.cos(math.radians(theta0))))[1]
 
 
 def fit_groups(runs, gaps=None) -> list[dict]:
@@ -79,9 +89,9 @@ def fit_groups(runs, gaps=None) -> list[dict]:
             continue
         dx_um = 1e6 * members[0]["dx"]
         a_dx = [a / dx_um for a in row["a_um"]]
-        gap = gaps.get((row["dim"], row["profile"], row["wall_pressure"] or "solved"))
-        if row["wetting"] == "calibrated" and gap is not None:
-            row["bridge_gap_dx"] = gap
+        points = gaps.get((row["dim"], row["profile"], row["wall_pressure"] or "solved"))
+        if row["wetting"] == "calibrated" and points:
+            gap = row["bridge_gap_dx"] = bridge_gap(points, row["theta0"])
         for angle in ("fit", "cap"):
             theta = row[f"{angle}_deg"]
             pf = pressure_angle_fit(cap_laplace_pressure(a_dx, theta, row["dim"]), theta)
