@@ -26,7 +26,9 @@ import json
 import math
 import multiprocessing
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,10 +58,25 @@ def gap_3d(beta: float) -> int:
     return GAP_DX_3D if beta >= WIDE_FROM_BETA_3D else GAP_DX_3D_NARROW
 
 
-# (name, dim, profile, r_c/dx, h/dx, SimParams.wall_pressure, gap [dx] at β, β values)
-SETS = [("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", lambda beta: GAP_DX, BETAS),
-        ("smooth-2d-local", 2, "smooth", 6.0, 2.0, "local", lambda beta: GAP_DX, BETAS_LOCAL),
-        ("smooth-3d", 3, "smooth", 6.0, 2.0, "solved", gap_3d, BETAS_3D)]
+class WettingSet(NamedTuple):
+    name: str
+    dim: int
+    profile: str
+    rc_over_dx: float
+    h_over_dx: float
+    wall_pressure: str  # SimParams.wall_pressure
+    gap: Callable[[float], int]  # the bridge gap [dx] at β
+    betas: tuple
+
+
+SETS = [WettingSet("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", lambda beta: GAP_DX, BETAS),
+        WettingSet("smooth-2d-local", 2, "smooth", 6.0, 2.0, "local", lambda beta: GAP_DX, BETAS_LOCAL),
+        WettingSet("smooth-3d", 3, "smooth", 6.0, 2.0, "solved", gap_3d, BETAS_3D)]
+
+
+def bridge_geometry(dim: int, gap_dx: int) -> str:
+    """The ``geometry`` a measured point records (and ``--merge`` checks against its set's gap at β)."""
+    return f"{dim}D plate bridge, gap {gap_dx} dx"
 
 
 def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX,
@@ -82,7 +99,7 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx:
     h = np.array(hist)
     last = h[h[:, 0] >= (2.0 / 3.0) * h[-1, 0], 1:].ravel()
     return {"beta": beta, "theta_young": young, "theta_measured": float(last.mean()), "theta_std": float(last.std()),
-            "lifted_off": False, "steps": sim.steps, "geometry": f"{dim}D plate bridge, gap {gap_dx} dx",
+            "lifted_off": False, "steps": sim.steps, "geometry": bridge_geometry(dim, gap_dx),
             "wall_time_s": sim.wall_time}
 
 
@@ -101,52 +118,52 @@ def main(argv=None) -> int:
 
     if args.out:
         Path(args.out).mkdir(parents=True, exist_ok=True)
-    sets = [s for s in SETS if not args.only or s[0] in args.only]
+    sets = [s for s in SETS if not args.only or s.name in args.only]
     if args.merge:
         if len(sets) != 1:
-            print(f"--merge needs --only with one of {[s[0] for s in SETS]}, got {args.only}", file=sys.stderr)
+            print(f"--merge needs --only with one of {[s.name for s in SETS]}, got {args.only}", file=sys.stderr)
             return 2
+        (entry,) = sets
         points = [json.loads(Path(f).read_text()) for f in args.merge]
-        name, dim, gap = sets[0][0], sets[0][1], sets[0][6]
         for pt in points:
-            want = f"{dim}D plate bridge, gap {gap(pt['beta'])} dx"
+            want = bridge_geometry(entry.dim, entry.gap(pt["beta"]))
             if pt.get("geometry") != want:
-                print(f"{pt.get('geometry')!r} at beta={pt['beta']} does not belong to set {name}: allowed {want!r}",
-                      file=sys.stderr)
+                print(f"{pt.get('geometry')!r} at beta={pt['beta']} does not belong to set {entry.name}: "
+                      f"allowed {want!r}", file=sys.stderr)
                 return 2
-        store(sets[0], points, partial=True)
+        store(entry, points, partial=True)
         return 0
     for entry in sets:
-        profile, wall_pressure, gap, set_betas = entry[2], entry[5], entry[6], entry[7]
-        runs = [(profile, b, T_CAPS, gap(b), wall_pressure, entry[1]) for b in (args.betas or set_betas)]
+        runs = [(entry.profile, b, T_CAPS, entry.gap(b), entry.wall_pressure, entry.dim)
+                for b in (args.betas or entry.betas)]
         points = []
         # one job runs in this process (a cluster job per β); each point is stored as it ends, so a killed
         # calibration keeps the points it finished
         pool = multiprocessing.get_context("spawn").Pool(args.jobs) if args.jobs > 1 else None
         with pool or contextlib.nullcontext():
             for pt in (pool.imap_unordered(_angle, runs) if pool else map(_angle, runs)):
-                print(json.dumps({"set": entry[0], **pt}), flush=True)
+                print(json.dumps({"set": entry.name, **pt}), flush=True)
                 points.append(pt)
                 if args.out:
-                    atomic_write_json(Path(args.out) / f"{entry[0]}_{pt['beta']:g}.json", pt)
+                    atomic_write_json(Path(args.out) / f"{entry.name}_{pt['beta']:g}.json", pt)
                 else:
                     store(entry, points, partial=bool(args.betas))
     return 0
 
 
-def store(entry: tuple, points: list[dict], partial: bool) -> None:
+def store(entry: WettingSet, points: list[dict], partial: bool) -> None:
     """Write a set's measured ``points`` into calibration.json (atomically), merged as ``merge_points`` says."""
     from taichi_isph.calibration import TABLE
     from taichi_isph.io import atomic_write_json
 
-    name, dim, profile, rc, h, wall_pressure = entry[:6]
     table = json.loads(TABLE.read_text()) if TABLE.exists() else {"entries": []}
     table.setdefault("wetting", [])
-    old = next((e["points"] for e in table["wetting"] if e["name"] == name), [])
-    table["wetting"] = [e for e in table["wetting"] if e["name"] != name] + [{
-        "name": name, "profile": profile, "dim": dim, "rc_over_dx": rc, "h_over_dx": h,
-        "wall_pressure": wall_pressure, "points": merge_points(old, points, partial),
-        "command": f"python tools/calibrate_wetting.py --only {name}",
+    old = next((e["points"] for e in table["wetting"] if e["name"] == entry.name), [])
+    table["wetting"] = [e for e in table["wetting"] if e["name"] != entry.name] + [{
+        "name": entry.name, "profile": entry.profile, "dim": entry.dim, "rc_over_dx": entry.rc_over_dx,
+        "h_over_dx": entry.h_over_dx, "wall_pressure": entry.wall_pressure,
+        "points": merge_points(old, points, partial),
+        "command": f"python tools/calibrate_wetting.py --only {entry.name}",
         "date": datetime.date.today().isoformat()}]
     atomic_write_json(TABLE, table)
 
