@@ -34,8 +34,11 @@ CI_TIMEOUT_S = 1500.0
 # one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of
 # `python -m validation capillary_rise contact_angle laplace --tier ci --jobs 2` of 2026-12-23 with the 2D σ
 # calibrated over drops and bubbles (docs/measurements.md, "Drops, bubbles and the flat interface"). The contact angles
-# agree between machines to the printed digits; the rise runs differ between machines by up to 1 % of h̄ and ~1° of
-# its outer menisci (the summation order), and none of them is marked. Remove an entry when it passes.
+# agree between machines to the printed digits; the rise runs differ between machines by up to 2 % of h̄ and 2° of
+# its outer menisci, and the 2D Laplace slopes over R ≥ 21 dx by ±0.008 (drops) and ±0.016 (bubbles): the summation
+# order (README limitation 6).
+# A metric whose machines fall on both sides of its tolerance is in XFAIL_NOT_STRICT, its reason giving every value
+# measured; a strict mark would turn red on the machines where it passes. Remove an entry when it passes everywhere.
 _CA = "ci run 2026-12-23 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
 _LP = "ci run 2026-12-23 (CPU f64), the 2D κ from drops and bubbles of R = 20–30 dx"
 XFAIL: dict[str, str] = {
@@ -50,10 +53,23 @@ XFAIL: dict[str, str] = {
                               "= 1.7 r_c, 0.96 σ at 15 dx); there the drop has no flat bulk and its centre pressure "
                               "depends on the probe (docs/measurements.md, 2026-12-21)",
     "laplace/2d/sigma_ratio_large": f"{_LP}: measured 0.956 over drops of R = 21, 24, 28 dx (per drop 0.996 / 1.012 / "
-                                    "1.009 against the calibration's P0), tolerance ±0.03; the bubbles of the same "
-                                    "radii read 1.017 and the flat slab 0.995: a correction odd in the curvature, "
-                                    "6 % between the two signs at 3.5–4.7 r_c (with drops alone calibrated, these "
-                                    "drops read 1.011 and the flat slab 1.041; docs/measurements.md, 2026-12-23)",
+                                    "1.009 against the calibration's P0), tolerance ±0.03; on the machine of "
+                                    "2026-12-24 0.971 (passes by 0.001; 1.000 / 1.007 / 1.010) and 0.963 with "
+                                    "fast_math off: the slope over so narrow a range of 1/R moves by ±0.008 with the "
+                                    "summation order (not strict). The bubbles of the same radii read 1.017 and the "
+                                    "flat slab 0.995: a correction odd in the curvature, 6 % between the two signs "
+                                    "at 3.5–4.7 r_c (docs/measurements.md, 2026-12-23)",
+    "laplace/2d_bubble/sigma_ratio_large": "ci run 2026-12-24 (CPU f64): measured 1.032 over bubbles of R = 21, 24, 28 "
+                                           "dx on the CI machine, tolerance ±0.03; 1.017 on the machine of 2026-12-23 "
+                                           "and 1.000 with fast_math off (per bubble 0.999 / 1.006 / 0.998): the slope "
+                                           "over so narrow a range of 1/R moves by ±0.016 with the summation order "
+                                           "(not strict)",
+    "capillary_rise/w=0.50mm/theta_outer_meniscus": "ci run 2026-12-24 (CPU f64, jobs=2): measured 24.67° on the "
+                                                    "outer faces (here and on the CI machine, to the bit), 24.82° "
+                                                    "with fast_math off, 26.7° on the machine of 2026-12-23; "
+                                                    "tolerance 30 ± 5°: a single-wall meniscus 9 dx tall reads the "
+                                                    "map's 30° low (README limitation 2) and at the tolerance's edge "
+                                                    "the machine's round-off decides (not strict)",
     "laplace/2d_bubble/sigma_ratio": f"{_LP}: measured 1.053 over bubbles of R = 10, 15, 21, 24, 28 dx (per bubble "
                                      "1.035 / 1.013 / 1.005 / 1.006 / 1.001), tolerance ±0.03: the slope is steepened "
                                      "by the small bubbles, whose concave interface reads σ high",
@@ -64,7 +80,11 @@ XFAIL: dict[str, str] = {
                               "0.55 of the target, and a 3D drop's oscillation 0.60–0.65 (docs/measurements.md, the "
                               "3D σ calibration)",
 }
-XFAIL_NOT_STRICT: set[str] = set()
+XFAIL_NOT_STRICT: set[str] = {
+    "laplace/2d/sigma_ratio_large",
+    "laplace/2d_bubble/sigma_ratio_large",
+    "capillary_rise/w=0.50mm/theta_outer_meniscus",
+}
 
 
 def _all_cases() -> list[str]:
@@ -167,3 +187,10 @@ def test_ci_tolerance(case, label, metric, ci):
         f"{case}/ci/{label}/{metric}: measured {m['measured']}, expected {m['expected']} "
         f"± {m['tolerance']['value']} ({m['tolerance']['kind']}): {m['error_message']}"
     )
+
+
+def test_xfail_marks_name_real_ci_metrics():
+    """A mistyped key would mark nothing (XFAIL) or make a strict mark lax (XFAIL_NOT_STRICT)."""
+    ids = {p.id for p in _ci_checks()}
+    assert set(XFAIL) <= ids, sorted(set(XFAIL) - ids)
+    assert XFAIL_NOT_STRICT <= set(XFAIL), sorted(XFAIL_NOT_STRICT - set(XFAIL))
