@@ -3,11 +3,13 @@ Laplace cases at the ci tier (slow), asserting each ci tolerance as its own test
 
 Smoke: checks only that each run completes, that every metric it reports is a finite number and that
 the results JSON has the protocol's keys. The ci tests run the three cases in one ``execute`` call with
-jobs=2 (their runs share the two workers) and judge each metric that has a ci tolerance.
+jobs=2 (their runs share the two workers), check that every run finished and judge each metric that has a ci
+tolerance.
 A metric that missed its tolerance in a measured ci run is marked ``xfail(strict=True)`` below with the
 measured value; strict, so that a fix that makes it pass shows up and the mark has to go.
 
-With ``TAICHI_ISPH_RESULTS=DIR`` set, the ci runs write to DIR and fresh results already there (same
+The ci tests run the subset of each ci tier named in ``CI_VARIANTS``; ``make reproduce`` runs the whole tier.
+With ``TAICHI_ISPH_RESULTS=DIR`` set, the ci runs write to DIR/make-test and fresh results already there (same
 parameters, engine and case sources) are reused instead of rerun; otherwise a temporary folder is used.
 """
 
@@ -26,7 +28,19 @@ REQUIRED_KEYS = {
     "metrics", "series", "assumptions", "reference", "variants",
 }
 METRIC_KEYS = {"measured", "expected", "error", "tolerance", "pass", "basis", "paper"}
-CI_CASES = ("capillary_rise", "contact_angle", "laplace")  # the longest runs first: the two workers stay busy
+CI_CASES = ("laplace", "capillary_rise", "contact_angle")  # the longest runs (3D drops, 2D drops, 0.50 mm) first
+# The ci runs that `make test` makes, per case (None: every variant of its ci tier). The rest of each ci tier runs in
+# `make reproduce`, judged by the same tolerances, red in the report where it misses. Chosen for the CI's 30 minutes
+# (its CI of fef3e1d took 3816 s on a host that stole 50–80 % of the two cores, and the 2D bubbles hit the 1500 s
+# limit): the issues' regressions (the contact angles 30–150° of the engine's profile, the three rise widths, σ on
+# 2D and 3D drops), the paper's profile at 30° (where it pins: its known miss stays in every CI summary) and the
+# cheap flat 2D slab (σ with no curvature). In `make reproduce` only: the cosine profile at 60–150°, the drops
+# started as the θ0 cap (each ≈ 80 s of CPU), the 2D bubbles (≈ 1000 s) and the 3D slab (≈ 400 s).
+CI_VARIANTS: dict[str, tuple | None] = {
+    "capillary_rise": None,
+    "contact_angle": tuple(f"smooth,theta0={t}" for t in (30, 60, 90, 120, 150)) + ("cosine,theta0=30",),
+    "laplace": ("2d", "3d", "2d_planar"),
+}
 SMOKE_TIMEOUT_S = 300.0
 CI_TIMEOUT_S = 1500.0
 
@@ -39,15 +53,13 @@ CI_TIMEOUT_S = 1500.0
 # order (README limitation 6).
 # A metric whose machines fall on both sides of its tolerance is in XFAIL_NOT_STRICT, its reason giving every value
 # measured; a strict mark would turn red on the machines where it passes. Remove an entry when it passes everywhere.
+# The misses of the runs left to `make reproduce` (the cosine profile at 60–150°, the 2D bubbles over R = 10–28 dx)
+# are in README's results table and docs/measurements.md.
 _CA = "ci run 2026-12-23 at 8 t_cap (CPU f64, jobs=2, Young's eq. 6 with the walls' pressure share)"
 _LP = "ci run 2026-12-23 (CPU f64), the 2D κ from drops and bubbles of R = 20–30 dx"
 XFAIL: dict[str, str] = {
     "contact_angle/cosine,theta0=30/theta_fit": f"{_CA}: measured 48.1° vs 30.0°, tolerance ±5°",
     "contact_angle/cosine,theta0=30/theta_cap": f"{_CA}: measured 45.6° vs 30.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=60/theta_fit": f"{_CA}: measured 76.8° vs 60.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=60/theta_cap": f"{_CA}: measured 73.8° vs 60.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=120/theta_cap": f"{_CA}: measured 125.8° vs 120.0°, tolerance ±5°",
-    "contact_angle/cosine,theta0=150/theta_fit": f"{_CA}: measured 162.9° vs 150.0°, tolerance ±5°",
     "laplace/2d/sigma_ratio": f"{_LP}: measured σ_eff/σ = 0.787 over drops of R = 10, 15, 21, 24, 28 dx, tolerance "
                               "±0.03: convex drops below ≈ 2.5 r_c read the planar σ low (R·Δp = 0.87 σ at R = 10 dx "
                               "= 1.7 r_c, 0.96 σ at 15 dx); there the drop has no flat bulk and its centre pressure "
@@ -59,20 +71,12 @@ XFAIL: dict[str, str] = {
                                     "summation order (not strict). The bubbles of the same radii read 1.017 and the "
                                     "flat slab 0.995: a correction odd in the curvature, 6 % between the two signs "
                                     "at 3.5–4.7 r_c (docs/measurements.md, 2026-12-23)",
-    "laplace/2d_bubble/sigma_ratio_large": "ci run 2026-12-24 (CPU f64): measured 1.032 over bubbles of R = 21, 24, 28 "
-                                           "dx on the CI machine, tolerance ±0.03; 1.017 on the machine of 2026-12-23 "
-                                           "and 1.000 with fast_math off (per bubble 0.999 / 1.006 / 0.998): the slope "
-                                           "over so narrow a range of 1/R moves by ±0.016 with the summation order "
-                                           "(not strict)",
     "capillary_rise/w=0.50mm/theta_outer_meniscus": "ci run 2026-12-24 (CPU f64, jobs=2): measured 24.67° on the "
                                                     "outer faces (here and on the CI machine, to the bit), 24.82° "
                                                     "with fast_math off, 26.7° on the machine of 2026-12-23; "
                                                     "tolerance 30 ± 5°: a single-wall meniscus 9 dx tall reads the "
                                                     "map's 30° low (README limitation 2) and at the tolerance's edge "
                                                     "the machine's round-off decides (not strict)",
-    "laplace/2d_bubble/sigma_ratio": f"{_LP}: measured 1.053 over bubbles of R = 10, 15, 21, 24, 28 dx (per bubble "
-                                     "1.035 / 1.013 / 1.005 / 1.006 / 1.001), tolerance ±0.03: the slope is steepened "
-                                     "by the small bubbles, whose concave interface reads σ high",
     "laplace/3d/sigma_ratio": "ci run 2026-12-24 (CPU f64), the 3D κ from cylinders and cylindrical voids of R = "
                               "18–26 dx: measured σ_eff/σ = 1.801 over R = 6, 8, 12 dx (1–2 r_c; per drop 1.336 / "
                               "1.052 / 0.872), tolerance ±0.05: drops below 3 r_c have no flat bulk; with a κ fitted "
@@ -82,7 +86,6 @@ XFAIL: dict[str, str] = {
 }
 XFAIL_NOT_STRICT: set[str] = {
     "laplace/2d/sigma_ratio_large",
-    "laplace/2d_bubble/sigma_ratio_large",
     "capillary_rise/w=0.50mm/theta_outer_meniscus",
 }
 
@@ -91,8 +94,10 @@ def _all_cases() -> list[str]:
     return sorted(registry.discover())
 
 
-def _execute(cases, tier, tmp, timeout_s, skip_fresh=False):
+def _execute(cases, tier, tmp, timeout_s, skip_fresh=False, labels=None):
     runs = runner.plan(cases, tier, {})
+    if labels is not None:
+        runs = [r for r in runs if labels.get(r.case) is None or r.label in labels[r.case]]
     outcomes = runner.execute(
         runs, 2, "cpu", "f64", results_dir=tmp, log=None, timeout_s=timeout_s, skip_fresh=skip_fresh
     )
@@ -149,14 +154,21 @@ def test_every_case_builds_and_steps_at_ci(tmp_path):
 # -- ci: each tolerance its own test ---------------------------------------------------------------
 
 
+def _ci_labels(case: str) -> list[str]:
+    """The labels of ``case``'s ci runs that `make test` makes (CI_VARIANTS), in the tier's order."""
+    module = registry.load(registry.discover()[case])
+    labels = [protocol.split_variant(raw)[0] for raw in protocol.tier_variants(module, "ci")]
+    chosen = CI_VARIANTS[case]
+    return list(dict.fromkeys(lb for lb in labels if chosen is None or lb in chosen))
+
+
 def _ci_checks() -> list:
     params = []
     found = registry.discover()
     for case in CI_CASES:
         module = registry.load(found[case])
         tols = (module.TOLERANCES or {}).get("ci", {})
-        for raw in protocol.tier_variants(module, "ci"):
-            label, _ = protocol.split_variant(raw)
+        for label in _ci_labels(case):
             names = [k for k in tols if "/" not in k]
             names += [k.split("/", 1)[1] for k in tols if k.startswith(label + "/")]
             for metric in dict.fromkeys(names):
@@ -170,8 +182,24 @@ def _ci_checks() -> list:
 @pytest.fixture(scope="module")
 def ci(tmp_path_factory):
     given = os.environ.get(runner.RESULTS_ENV)
-    where = given or tmp_path_factory.mktemp("ci")
-    return _execute(list(CI_CASES), "ci", where, CI_TIMEOUT_S, skip_fresh=bool(given))
+    where = os.path.join(given, "make-test") if given else tmp_path_factory.mktemp("ci")  # a subset of the tier:
+    # never over the full tier's results files that `make reproduce` writes there
+    return _execute(list(CI_CASES), "ci", where, CI_TIMEOUT_S, skip_fresh=bool(given), labels=CI_VARIANTS)
+
+
+def _ci_variants() -> list:
+    return [pytest.param(case, label, id=f"{case}/{label}") for case in CI_CASES for label in _ci_labels(case)]
+
+
+@pytest.mark.slow
+@pytest.mark.validation
+@pytest.mark.parametrize(("case", "label"), _ci_variants())
+def test_ci_variant_completed(case, label, ci):
+    """Every ci run finished (no crash, no timeout), whatever its metrics read: never under an xfail mark, so that a
+    run that timed out cannot pass as a metric's expected failure (the CI of fef3e1d: the 2D bubbles hit the
+    1500 s limit and their two strict xfails 'failed' as expected)."""
+    variant = next(v for v in ci[case].data["variants"] if v["label"] == label)
+    assert variant["ok"], f"{case}/ci/{label} failed: {variant['error_message']}"
 
 
 @pytest.mark.slow
@@ -187,6 +215,14 @@ def test_ci_tolerance(case, label, metric, ci):
         f"{case}/ci/{label}/{metric}: measured {m['measured']}, expected {m['expected']} "
         f"± {m['tolerance']['value']} ({m['tolerance']['kind']}): {m['error_message']}"
     )
+
+
+def test_ci_variants_name_real_runs():
+    """A mistyped label in CI_VARIANTS would silently drop a run from CI."""
+    for case, chosen in CI_VARIANTS.items():
+        module = registry.load(registry.discover()[case])
+        labels = {protocol.split_variant(raw)[0] for raw in protocol.tier_variants(module, "ci")}
+        assert chosen is None or set(chosen) <= labels, (case, sorted(set(chosen) - labels))
 
 
 def test_xfail_marks_name_real_ci_metrics():

@@ -96,22 +96,23 @@ def test_elliptic_drop_oscillates_through_round(ti_cpu):
 _SESSILE_LOW_MU_XFAIL = pytest.mark.xfail(
     strict=True, reason="measured 24.4° ± 0.1° (2026-12-23, the walls' pressure share and its map, β = 0.913, the 2D "
     "σ calibrated over drops and bubbles; 23.6° with the drop-only σ of 2026-12-18), "
-    "tolerance 30 ± 5°: at μ = 0.005 Pa s the drop overshoots and its line stays there (the [0.02] case of the same "
+    "tolerance 30 ± 5°: at μ = 0.005 Pa s the drop overshoots and its line stays there (at 0.02 Pa s the same "
     "drop spreads monotonically; the ci contact-angle case, R0 = 20 dx, μ = 0.02, passes at 32.4° from the "
     "half-disc and 28.5° from the cap)")
 
 
-@pytest.mark.parametrize("mu, t_caps", [pytest.param(0.005, 6.0, marks=_SESSILE_LOW_MU_XFAIL), (0.02, 10.0)],
-                         ids=["0.005", "0.02"])
+@pytest.mark.parametrize("mu, t_caps", [pytest.param(0.005, 6.0, marks=_SESSILE_LOW_MU_XFAIL)], ids=["0.005"])
 def test_sessile_drop_spreads_to_30_degrees(ti_cpu, mu, t_caps):
     """A half-disc (R = 32 dx) on a wall of θ0 = 30° spreads: circle-fit angle within 5° (the mean over the last
     quarter of the run). The wall's β comes from the engine's measured θ(β) map (wetting='calibrated', measured
     on plate bridges at μ = 0.02 Pa s, not on drops).
 
-    Two viscosities. μ = 0.005 Pa s, run for 6 t_cap, is the test's first choice (2026-12-13). μ = 0.02 Pa s, run
-    for 10 t_cap, is the map's viscosity and run time; it was added on 2026-12-18, after the wall share made the
-    less viscous drop overshoot. Both are kept, so the pair shows how far the resting angle depends on how the line
-    got there.
+    Two viscosities were checked here. μ = 0.005 Pa s, run for 6 t_cap, is the test's first choice (2026-12-13).
+    μ = 0.02 Pa s, the map's viscosity, added on 2026-12-18 after the wall share made the less viscous drop
+    overshoot, read 31.7° at R = 32 dx and 10 t_cap (2026-12-23). Since 2026-12-25 that check is CI's
+    ``contact_angle/smooth,theta0=30/theta_fit`` (the same half-disc start, R0 = 20 dx, 8 t_cap, ±5°: 32.4°), one
+    run instead of two of the same physics (CI's 30 minutes); the pair shows how far the resting angle depends on
+    how the line got there.
 
     History at μ = 0.005: with the earlier wall pressure (the extrapolated pairwise acceleration) and its map, 35.0°
     at R = 20 dx (12 dx = 2 r_c tall; 10 t_cap), 33.7° at R = 32 dx (19 dx tall), 29.7° on the calibration's
