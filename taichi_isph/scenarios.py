@@ -115,7 +115,13 @@ def plate_bridge(theta_deg: float, gap_dx: int = 20, length_dx: int | None = Non
                        geometry.lattice_box((0.0, gap) + z0, (width, gap + layers * dx) + z1, dx)])
     x = np.vstack([liquid, walls])
     kind = np.r_[np.full(len(liquid), LIQUID), np.full(len(walls), WALL)].astype(np.int32)
-    return Simulation(params, x, kind), (0.0, gap)
+    return Simulation(params, x, kind), plate_bridge_plates(gap_dx, dx)
+
+
+def plate_bridge_plates(gap_dx: int, dx: float) -> tuple[float, float]:
+    """The y of the two plates' liquid-facing surfaces in :func:`plate_bridge` [m] (e.g. for a run resumed from a
+    checkpoint)."""
+    return 0.0, gap_dx * dx
 
 
 def tank(width_dx: int, depth_dx: int, dx: float = 1e-4, gravity: float = 9.81, sigma: float = 0.0,

@@ -248,7 +248,7 @@ def test_wetting_calibration_merges_points_measured_elsewhere(tmp_path, monkeypa
                                                                                                (0.5, 105.0))]}]}))
     monkeypatch.setattr(calibration, "TABLE", table)
     measured = {0.92: 18.0, 0.86: 33.0}  # a stand-in for the bridges: --jobs 1 runs in this process
-    monkeypatch.setattr(tool, "equilibrium_angle", lambda profile, beta, t_caps, gap, wp, dim: {
+    monkeypatch.setattr(tool, "equilibrium_angle", lambda profile, beta, t_caps, gap, wp, dim, work=None: {
         "beta": beta, "theta_measured": measured[beta], "geometry": f"{dim}D plate bridge, gap {gap} dx"})
     out = tmp_path / "points"
     assert tool.main(["--only", "smooth-3d", "--betas", "0.92", "0.86", "--jobs", "1", "--out", str(out)]) == 0
@@ -263,3 +263,36 @@ def test_wetting_calibration_merges_points_measured_elsewhere(tmp_path, monkeypa
     (entry,) = json.loads(table.read_text())["wetting"]
     assert [(p["beta"], p["theta_measured"]) for p in entry["points"]] == [(0.92, 18.0), (0.86, 33.0), (0.5, 105.0)]
     assert entry["dim"] == 3 and entry["command"] == "python tools/calibrate_wetting.py --only smooth-3d"
+
+
+def test_wetting_point_resumes_from_its_checkpoint(ti_cpu, tmp_path, monkeypatch):
+    """A point killed mid-run (here: its 4th θ sample raises, after the checkpoint at the 2nd) and rerun with the
+    same work folder gives the uninterrupted point exactly: the checkpoint restores the state, the θ history is cut
+    at its time. A work folder of another run is refused. (A 2D bridge of 10 dx for 0.75 t_cap.)"""
+    from conftest import load_tool
+
+    from taichi_isph import observers
+
+    tool = load_tool("calibrate_wetting")
+    run = ("smooth", 0.7, 0.75, 10, "solved", 2)
+    whole = tool.equilibrium_angle(*run)
+    calls, real = [0], observers.contact_angle_bridge
+
+    def dies_at_the_fourth(*a, **kw):
+        calls[0] += 1
+        if calls[0] == 4:
+            raise KeyboardInterrupt("killed")
+        return real(*a, **kw)
+
+    work = tmp_path / "point.work"
+    monkeypatch.setattr(observers, "contact_angle_bridge", dies_at_the_fourth)
+    with pytest.raises(KeyboardInterrupt):
+        tool.equilibrium_angle(*run, work_dir=str(work))
+    monkeypatch.setattr(observers, "contact_angle_bridge", real)
+    assert (work / "checkpoint.npz").exists()
+    resumed = tool.equilibrium_angle(*run, work_dir=str(work))
+    assert resumed["steps"] == whole["steps"]
+    assert resumed["theta_measured"] == pytest.approx(whole["theta_measured"], rel=1e-10, abs=1e-10)
+    assert resumed["theta_std"] == pytest.approx(whole["theta_std"], rel=1e-8, abs=1e-10)
+    with pytest.raises(ValueError, match="holds the run"):
+        tool.equilibrium_angle("smooth", 0.6, 0.75, 10, "solved", 2, work_dir=str(work))

@@ -1,7 +1,8 @@
 """Measure the equilibrium contact angle θ(β) against the adhesion ratio β = s_sl/s_ll, and store it.
 
     python tools/calibrate_wetting.py [--only smooth-2d ...] [--betas 0.35 0.2] [--jobs 2]
-    python tools/calibrate_wetting.py --only smooth-3d --betas 0.92 --out points/   (one job per β, e.g. on a cluster)
+    python tools/calibrate_wetting.py --only smooth-3d --betas 0.92 --out points/   (one job per β, e.g. on a cluster;
+        each point checkpoints to points/<set>_<β>.work/ every 0.5 t_cap: the same command, rerun, resumes it)
     python tools/calibrate_wetting.py --only smooth-3d --merge points/smooth-3d_0.92.json ...   (then store them)
 
 Why (physics.md §11): Young's relation s_sl = s_ll (1 + cos θ)/2 (paper eq. 6) assumes that cohesion and adhesion
@@ -26,6 +27,7 @@ import json
 import math
 import multiprocessing
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
@@ -79,28 +81,61 @@ def bridge_geometry(dim: int, gap_dx: int) -> str:
     return f"{dim}D plate bridge, gap {gap_dx} dx"
 
 
-def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX,
-                      wall_pressure: str = "solved", dim: int = 2) -> dict:
-    """θ of a plate bridge (``scenarios.plate_bridge``; in 3D periodic along z, straight contact lines) at β."""
-    from taichi_isph import observers, scenarios
-    from taichi_isph import runtime as rt
-    from taichi_isph.simulation import Observer
+SAMPLE_TCAP = 0.25  # θ sampled every this many capillary times
+CHECKPOINT_SAMPLES = 2  # with a work folder: a checkpoint every this many samples (0.5 t_cap)
 
-    rt.init("cpu", "f64", threads=1)
+
+def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx: int = GAP_DX,
+                      wall_pressure: str = "solved", dim: int = 2, work_dir: str | None = None) -> dict:
+    """θ of a plate bridge (``scenarios.plate_bridge``; in 3D periodic along z, straight contact lines) at β, in the
+    Taichi runtime already initialised (``_angle``: CPU, f64, one thread).
+
+    With ``work_dir`` the run keeps ``checkpoint.npz`` and its θ history (``history.json``, written first) there every
+    ``CHECKPOINT_SAMPLES`` samples, and resumes from them if they exist: a 3D point of 2–3 h of CPU can span
+    sessions or cluster jobs. The resumed run is the uninterrupted one (checkpoints restore the storage order; the
+    history is cut at the checkpoint's time). A work folder of another run (profile, β, duration, gap, wall
+    pressure, dim) is refused."""
+    from taichi_isph import observers, scenarios
+    from taichi_isph.io import atomic_write_json
+    from taichi_isph.simulation import Observer, Simulation
+
     young = math.degrees(math.acos(max(-1.0, min(1.0, 2 * beta - 1))))
-    # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
-    sim, plates = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta, mu=MU,
-                                         wall_pressure=wall_pressure, dim=dim)
+    run = {"profile": profile, "beta": beta, "t_caps": t_caps, "gap_dx": gap_dx, "wall_pressure": wall_pressure,
+           "dim": dim}
+    hist, wall0, sim = [], 0.0, None
+    work = Path(work_dir) if work_dir is not None else None
+    if work is not None:
+        work.mkdir(parents=True, exist_ok=True)
+        if (work / "checkpoint.npz").exists() and (work / "history.json").exists():
+            saved = json.loads((work / "history.json").read_text())
+            if saved["run"] != run:
+                raise ValueError(f"{work} holds the run {saved['run']}; allowed: a work folder of {run} (or a new one)")
+            sim = Simulation.from_checkpoint(work / "checkpoint.npz")
+            hist = [tuple(h) for h in saved["history"] if h[0] <= sim.t]
+            wall0 = saved["wall_time_s"]
+    if sim is None:  # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
+        sim, _ = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta, mu=MU,
+                                        wall_pressure=wall_pressure, dim=dim)
     dx = sim.params.dx
+    plates = scenarios.plate_bridge_plates(gap_dx, dx)
     tc = scenarios.capillary_time(1000.0, 0.072, 0.5 * gap_dx * dx)
-    hist = []
-    sim.run(t_caps * tc, [Observer(0.25 * tc, lambda s: hist.append(
-        (s.t, *observers.contact_angle_bridge(s.liquid_positions(), plates, dx))))], progress=False)
+
+    start = time.perf_counter()
+
+    def sample(s):
+        hist.append((s.t, *observers.contact_angle_bridge(s.liquid_positions(), plates, dx)))
+        if work is not None and len(hist) % CHECKPOINT_SAMPLES == 0:
+            atomic_write_json(work / "history.json", {"run": run, "history": hist,
+                                                      "wall_time_s": wall0 + time.perf_counter() - start})
+            s.save_checkpoint(work / "checkpoint.npz")
+
+    observer = Observer(SAMPLE_TCAP * tc, sample, next_t=hist[-1][0] + SAMPLE_TCAP * tc if hist else 0.0)
+    sim.run(t_caps * tc, [observer], progress=False)
     h = np.array(hist)
     last = h[h[:, 0] >= (2.0 / 3.0) * h[-1, 0], 1:].ravel()
     return {"beta": beta, "theta_young": young, "theta_measured": float(last.mean()), "theta_std": float(last.std()),
             "lifted_off": False, "steps": sim.steps, "geometry": bridge_geometry(dim, gap_dx),
-            "wall_time_s": sim.wall_time}
+            "wall_time_s": wall0 + time.perf_counter() - start}
 
 
 def main(argv=None) -> int:
@@ -112,7 +147,8 @@ def main(argv=None) -> int:
                     help="store points measured elsewhere (equilibrium_angle's dicts, e.g. one cluster job per β) "
                          "into the one set named by --only, instead of measuring")
     ap.add_argument("--out", default=None, metavar="DIR",
-                    help="write each measured point to DIR/<set>_<beta>.json instead of the table (for --merge)")
+                    help="write each measured point to DIR/<set>_<beta>.json instead of the table (for --merge); "
+                         "each point checkpoints to DIR/<set>_<beta>.work/ and the same command resumes it")
     args = ap.parse_args(argv)
     from taichi_isph.io import atomic_write_json
 
@@ -134,7 +170,8 @@ def main(argv=None) -> int:
         store(entry, points, partial=True)
         return 0
     for entry in sets:
-        runs = [(entry.profile, b, T_CAPS, entry.gap(b), entry.wall_pressure, entry.dim)
+        runs = [(entry.profile, b, T_CAPS, entry.gap(b), entry.wall_pressure, entry.dim,
+                 str(Path(args.out) / f"{entry.name}_{b:g}.work") if args.out else None)
                 for b in (args.betas or entry.betas)]
         points = []
         # one job runs in this process (a cluster job per β); each point is stored as it ends, so a killed
@@ -177,6 +214,10 @@ def merge_points(old: list[dict], new: list[dict], partial: bool) -> list[dict]:
 
 
 def _angle(run: tuple) -> dict:
+    """One point in its own Taichi runtime (a pool worker, or this process with --jobs 1): CPU, f64, one thread."""
+    from taichi_isph import runtime as rt
+
+    rt.init("cpu", "f64", threads=1)
     return equilibrium_angle(*run)
 
 
