@@ -41,8 +41,12 @@ CI_VARIANTS: dict[str, tuple | None] = {
     "contact_angle": tuple(f"smooth,theta0={t}" for t in (30, 60, 90, 120, 150)) + ("cosine,theta0=30",),
     "laplace": ("2d", "3d", "2d_planar"),
 }
-SMOKE_TIMEOUT_S = 300.0
-CI_TIMEOUT_S = 1500.0
+SMOKE_TIMEOUT_S = 1200.0  # a hang guard: the smoke runs are mostly Taichi set-up (a Simulation costs 10–25 s of
+# kernel compiling, the Laplace variants build three each); 300 s until 2026-12-25, when the 2D bubbles hit it on a host
+# stealing 50–80 % of the cores
+CI_TIMEOUT_S = 3600.0  # a guard against a hung run, not a speed check: the longest ci run here (3D drops) took 726 s
+# in the CI of fef3e1d while the host stole 50–80 % of the cores (the 2D bubbles, now in `make reproduce` only, hit
+# the 1500 s of that time)
 
 # "<case>/<label>/<metric>" → reason, from measured ci runs (CPU, f64, jobs=2, one thread per worker: deterministic on
 # one machine; smooth profile with the plate-bridge wetting map, cosine with Young's eq. 6): the values of
