@@ -34,8 +34,8 @@ CI_CASES = ("laplace", "capillary_rise", "contact_angle")  # the longest runs (3
 # (its CI of fef3e1d took 3816 s on a host that stole 50–80 % of the two cores, and the 2D bubbles hit the 1500 s
 # limit): the issues' regressions (the contact angles 30–150° of the engine's profile, the three rise widths, σ on
 # 2D and 3D drops), the paper's profile at 30° (where it pins: its known miss stays in every CI summary) and the
-# cheap flat 2D slab (σ with no curvature). In `make reproduce` only: the cosine profile at 60–150°, the drops
-# started as the θ0 cap (each ≈ 80 s of CPU), the 2D bubbles (≈ 1000 s) and the 3D slab (≈ 400 s).
+# cheap flat 2D slab (σ with no curvature). In `make reproduce` only (wall per run in that CI): the cosine profile at
+# 60–150° (71–75 s each), the drops started as the θ0 cap (83–117 s), the 2D bubbles (> 1500 s), the 3D slab (1300 s).
 CI_VARIANTS: dict[str, tuple | None] = {
     "capillary_rise": None,
     "contact_angle": tuple(f"smooth,theta0={t}" for t in (30, 60, 90, 120, 150)) + ("cosine,theta0=30",),
