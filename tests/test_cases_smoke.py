@@ -41,9 +41,9 @@ CI_VARIANTS: dict[str, tuple | None] = {
     "contact_angle": tuple(f"smooth,theta0={t}" for t in (30, 60, 90, 120, 150)) + ("cosine,theta0=30",),
     "laplace": ("2d", "3d", "2d_planar"),
 }
-SMOKE_TIMEOUT_S = 1200.0  # a hang guard: the smoke runs are mostly Taichi set-up (a Simulation costs 10–25 s of
-# kernel compiling, the Laplace variants build three each); 300 s until 2026-12-25, when the 2D bubbles hit it on a host
-# stealing 50–80 % of the cores
+SMOKE_TIMEOUT_S = 1200.0  # a hang guard: the smoke runs are mostly Taichi set-up (a Simulation's build and first step
+# 5 s of CPU on a quiet host, 15–66 s of wall under load; the Laplace variants build three each); 300 s until
+# 2026-12-25, when the 2D bubbles hit it on a host stealing 50–80 % of the cores
 CI_TIMEOUT_S = 3600.0  # a guard against a hung run, not a speed check: the longest ci run here (3D drops) took 726 s
 # in the CI of fef3e1d while the host stole 50–80 % of the cores (the 2D bubbles, now in `make reproduce` only, hit
 # the 1500 s of that time)
@@ -158,12 +158,16 @@ def test_every_case_builds_and_steps_at_ci(tmp_path):
 # -- ci: each tolerance its own test ---------------------------------------------------------------
 
 
+def _tier_labels(case: str) -> list[str]:
+    """The labels of ``case``'s ci runs, in the tier's order."""
+    module = registry.load(registry.discover()[case])
+    return list(dict.fromkeys(protocol.split_variant(raw)[0] for raw in protocol.tier_variants(module, "ci")))
+
+
 def _ci_labels(case: str) -> list[str]:
     """The labels of ``case``'s ci runs that `make test` makes (CI_VARIANTS), in the tier's order."""
-    module = registry.load(registry.discover()[case])
-    labels = [protocol.split_variant(raw)[0] for raw in protocol.tier_variants(module, "ci")]
     chosen = CI_VARIANTS[case]
-    return list(dict.fromkeys(lb for lb in labels if chosen is None or lb in chosen))
+    return [lb for lb in _tier_labels(case) if chosen is None or lb in chosen]
 
 
 def _ci_checks() -> list:
@@ -224,8 +228,7 @@ def test_ci_tolerance(case, label, metric, ci):
 def test_ci_variants_name_real_runs():
     """A mistyped label in CI_VARIANTS would silently drop a run from CI."""
     for case, chosen in CI_VARIANTS.items():
-        module = registry.load(registry.discover()[case])
-        labels = {protocol.split_variant(raw)[0] for raw in protocol.tier_variants(module, "ci")}
+        labels = set(_tier_labels(case))
         assert chosen is None or set(chosen) <= labels, (case, sorted(set(chosen) - labels))
 
 

@@ -76,6 +76,11 @@ SETS = [WettingSet("smooth-2d", 2, "smooth", 6.0, 2.0, "solved", lambda beta: GA
         WettingSet("smooth-3d", 3, "smooth", 6.0, 2.0, "solved", gap_3d, BETAS_3D)]
 
 
+def point_stem(entry: WettingSet, beta: float) -> str:
+    """``--out``'s name of a point: DIR/<stem>.json when done, DIR/<stem>.work/ while it runs."""
+    return f"{entry.name}_{beta:g}"
+
+
 def bridge_geometry(dim: int, gap_dx: int) -> str:
     """The ``geometry`` a measured point records (and ``--merge`` checks against its set's gap at β)."""
     return f"{dim}D plate bridge, gap {gap_dx} dx"
@@ -171,7 +176,7 @@ def main(argv=None) -> int:
         return 0
     for entry in sets:
         runs = [(entry.profile, b, T_CAPS, entry.gap(b), entry.wall_pressure, entry.dim,
-                 str(Path(args.out) / f"{entry.name}_{b:g}.work") if args.out else None)
+                 str(Path(args.out) / f"{point_stem(entry, b)}.work") if args.out else None)
                 for b in (args.betas or entry.betas)]
         points = []
         # one job runs in this process (a cluster job per β); each point is stored as it ends, so a killed
@@ -182,7 +187,7 @@ def main(argv=None) -> int:
                 print(json.dumps({"set": entry.name, **pt}), flush=True)
                 points.append(pt)
                 if args.out:
-                    atomic_write_json(Path(args.out) / f"{entry.name}_{pt['beta']:g}.json", pt)
+                    atomic_write_json(Path(args.out) / f"{point_stem(entry, pt['beta'])}.json", pt)
                 else:
                     store(entry, points, partial=bool(args.betas))
     return 0
