@@ -131,11 +131,11 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx:
         hist.append((s.t, *observers.contact_angle_bridge(s.liquid_positions(), plates, dx)))
         # one line per sample, so that a long point's log (a cluster job's) shows where it is
         left, right = hist[-1][1:]
+        elapsed = wall0 + time.perf_counter() - start
         print(f"{dim}D beta={beta:g}: {s.t / tc:.2f} / {t_caps:g} t_cap, theta {left:.1f} / {right:.1f} deg, "
-              f"{s.steps} steps, {wall0 + time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
+              f"{s.steps} steps, {elapsed:.0f} s", file=sys.stderr, flush=True)
         if work is not None and len(hist) % CHECKPOINT_SAMPLES == 0:
-            atomic_write_json(work / "history.json", {"run": run, "history": hist,
-                                                      "wall_time_s": wall0 + time.perf_counter() - start})
+            atomic_write_json(work / "history.json", {"run": run, "history": hist, "wall_time_s": elapsed})
             s.save_checkpoint(work / "checkpoint.npz")
 
     observer = Observer(SAMPLE_TCAP * tc, sample, next_t=hist[-1][0] + SAMPLE_TCAP * tc if hist else 0.0)
