@@ -127,10 +127,10 @@ def wetting_ratio(profile_name: str, dim: int, rc_over_dx: float, h_over_dx: flo
     Why a map (physics.md §11): eq. 6 is off by −5° at 30° to +35° at 150° in this model (plate bridges with
     the walls' pressure share of pressure.py, 2026-12-18; with the earlier pairwise-acceleration extrapolation a
     30° wall read ≈ 47°: docs/measurements.md). The map is measured on liquid bridges between two plates 30 dx
-    apart in 2D and 20 dx apart in 3D (periodic along the plates, straight contact lines), a geometry no
-    validation case uses (tools/calibrate_wetting.py); 3D has its own map because its pair sums make the same β
-    wet more. Each wall pressure (``SimParams.wall_pressure``) has its own map; the maps are measured on fixed
-    walls (WALL), not on grains (BODY), whose shells carry another wall pressure."""
+    apart in 2D and in 3D 30 dx apart for β ≥ 0.86, 20 dx below (periodic along the plates, straight contact
+    lines; ``tools/calibrate_wetting.gap_3d``), a geometry no validation case uses; 3D has its own map because
+    its pair sums make the same β wet more. Each wall pressure (``SimParams.wall_pressure``) has its own map; the
+    maps are measured on fixed walls (WALL), not on grains (BODY), whose shells carry another wall pressure."""
     pts = WETTING.get((profile_name, dim, round(rc_over_dx, 3), round(h_over_dx, 3), wall_pressure))
     if mode == "young" or not pts:
         return (1.0 + math.cos(math.radians(theta_deg))) / 2.0, False

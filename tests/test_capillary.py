@@ -60,7 +60,7 @@ def test_wetting_map_is_the_default():
 
 def test_3d_has_its_own_wetting_map():
     """3D's map is measured on 3D plate bridges (tools/calibrate_wetting.py, set smooth-3d): the 3D pair sums make
-    the same β wet more than in 2D (β = 0.92 reads 23.8° on the 3D bridge, 28.1° on the 2D map's), so a 30° wall
+    the same β wet more than in 2D (β = 0.92 reads 18.6° on the 3D bridge, 28.1° on the 2D map's), so a 30° wall
     takes a smaller β in 3D."""
     b3, from_map = capillary.wetting_ratio("smooth", 3, 6.0, 2.0, 30.0)
     b2, _ = capillary.wetting_ratio("smooth", 2, 6.0, 2.0, 30.0)

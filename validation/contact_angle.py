@@ -73,8 +73,9 @@ ASSUMPTIONS = [
     "hydrophobic walls in this model (docs/measurements.md, the wall's share of the liquid pressure) and runs "
     "with `--set wetting=young`. The paper's cosine profile has no map (its contact line pins, "
     "tools/wetting_cosine_2d.json) and runs with Young's eq. 6. 3D runs use the smooth profile's 3D map, measured "
-    "on 3D plate bridges 20 dx apart and 14 dx deep (periodic along the plates; since 2026-12-24: until then "
-    "eq. 6, which reads 30 / 60 / 90° as 18 / 54 / 104° on these hemispheres).",
+    "on 3D plate bridges 14 dx deep, periodic along the plates, 30 dx apart for β ≥ 0.86 and 20 dx apart below "
+    "(since 2026-12-25; 20 dx throughout from 2026-12-24, and until then eq. 6, which reads 30 / 60 / 90° as "
+    "18 / 54 / 104° on these hemispheres).",
     "Both pairwise profiles at ci and paper: the engine default 'smooth' (r_c = 6 dx, h = 2 dx) and "
     "the paper's 'cosine' (eq. 3; r_c = 4 dx, h = 1.5 dx), each with its own σ calibration; "
     "tolerances are judged on both.",
