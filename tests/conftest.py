@@ -41,3 +41,17 @@ def load_tool(name: str):
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
     return tool
+
+
+def dies_at_call(n: int, real):
+    """``real`` wrapped so that its ``n``-th call raises KeyboardInterrupt: a job killed mid-run, at a sample of
+    its observer (the resume tests)."""
+    calls = [0]
+
+    def wrapped(*a, **kw):
+        calls[0] += 1
+        if calls[0] == n:
+            raise KeyboardInterrupt("killed")
+        return real(*a, **kw)
+
+    return wrapped

@@ -269,23 +269,16 @@ def test_wetting_point_resumes_from_its_checkpoint(ti_cpu, tmp_path, monkeypatch
     """A point killed mid-run (here: its 4th θ sample raises, after the checkpoint at the 2nd) and rerun with the
     same work folder gives the uninterrupted point exactly: the checkpoint restores the state, the θ history is cut
     at its time. A work folder of another run is refused. (A 2D bridge of 10 dx for 0.75 t_cap.)"""
-    from conftest import load_tool
+    from conftest import dies_at_call, load_tool
 
     from taichi_isph import observers
 
     tool = load_tool("calibrate_wetting")
     run = ("smooth", 0.7, 0.75, 10, "solved", 2)
     whole = tool.equilibrium_angle(*run)
-    calls, real = [0], observers.contact_angle_bridge
-
-    def dies_at_the_fourth(*a, **kw):
-        calls[0] += 1
-        if calls[0] == 4:
-            raise KeyboardInterrupt("killed")
-        return real(*a, **kw)
-
+    real = observers.contact_angle_bridge
     work = tmp_path / "point.work"
-    monkeypatch.setattr(observers, "contact_angle_bridge", dies_at_the_fourth)
+    monkeypatch.setattr(observers, "contact_angle_bridge", dies_at_call(4, real))
     with pytest.raises(KeyboardInterrupt):
         tool.equilibrium_angle(*run, work_dir=str(work))
     monkeypatch.setattr(observers, "contact_angle_bridge", real)

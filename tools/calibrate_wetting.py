@@ -27,7 +27,6 @@ import json
 import math
 import multiprocessing
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import NamedTuple
@@ -95,56 +94,37 @@ def equilibrium_angle(profile: str, beta: float, t_caps: float = T_CAPS, gap_dx:
     """θ of a plate bridge (``scenarios.plate_bridge``; in 3D periodic along z, straight contact lines) at β, in the
     Taichi runtime already initialised (``_angle``: CPU, f64, one thread).
 
-    With ``work_dir`` the run keeps ``checkpoint.npz`` and its θ history (``history.json``, written first) there every
-    ``CHECKPOINT_SAMPLES`` samples, and resumes from them if they exist: a 3D point of 2–3 h of CPU can span
-    sessions or cluster jobs. The resumed run is the uninterrupted one (checkpoints restore the storage order; the
-    history is cut at the checkpoint's time). A work folder of another run (profile, β, duration, gap, wall
-    pressure, dim) is refused."""
+    With ``work_dir`` the run keeps its checkpoint and θ history there every ``CHECKPOINT_SAMPLES`` samples
+    (``taichi_isph.resume.WorkFolder``) and resumes from them if they exist: a 3D point of 2–3 h of CPU can span
+    sessions or cluster jobs. The resumed run is the uninterrupted one. A work folder of another run (profile, β,
+    duration, gap, wall pressure, dim) is refused."""
     from taichi_isph import observers, scenarios
-    from taichi_isph.io import atomic_write_json
-    from taichi_isph.simulation import Observer, Simulation
+    from taichi_isph.resume import WorkFolder
 
     young = math.degrees(math.acos(max(-1.0, min(1.0, 2 * beta - 1))))
     run = {"profile": profile, "beta": beta, "t_caps": t_caps, "gap_dx": gap_dx, "wall_pressure": wall_pressure,
            "dim": dim}
-    hist, wall0, sim = [], 0.0, None
-    work = Path(work_dir) if work_dir is not None else None
-    if work is not None:
-        work.mkdir(parents=True, exist_ok=True)
-        if (work / "checkpoint.npz").exists() and (work / "history.json").exists():
-            saved = json.loads((work / "history.json").read_text())
-            if saved["run"] != run:
-                raise ValueError(f"{work} holds the run {saved['run']}; allowed: a work folder of {run} (or a new one)")
-            sim = Simulation.from_checkpoint(work / "checkpoint.npz")
-            hist = [tuple(h) for h in saved["history"] if h[0] <= sim.t]
-            wall0 = saved["wall_time_s"]
-    if sim is None:  # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
-        sim, _ = scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta, mu=MU,
-                                        wall_pressure=wall_pressure, dim=dim)
+    work = WorkFolder(work_dir, run, CHECKPOINT_SAMPLES)
+    # theta_deg is not used (adhesion_ratio = β sets the wall); it only has to be a valid angle
+    sim = work.start(lambda: (scenarios.plate_bridge(90.0, gap_dx=gap_dx, profile=profile, adhesion_ratio=beta,
+                                                     mu=MU, wall_pressure=wall_pressure, dim=dim)[0], {}))
     dx = sim.params.dx
     plates = scenarios.plate_bridge_plates(gap_dx, dx)
     tc = scenarios.capillary_time(1000.0, 0.072, 0.5 * gap_dx * dx)
 
-    start = time.perf_counter()
-
     def sample(s):
-        hist.append((s.t, *observers.contact_angle_bridge(s.liquid_positions(), plates, dx)))
+        left, right = observers.contact_angle_bridge(s.liquid_positions(), plates, dx)
         # one line per sample, so that a long point's log (a cluster job's) shows where it is
-        left, right = hist[-1][1:]
-        elapsed = wall0 + time.perf_counter() - start
         print(f"{dim}D beta={beta:g}: {s.t / tc:.2f} / {t_caps:g} t_cap, theta {left:.1f} / {right:.1f} deg, "
-              f"{s.steps} steps, {elapsed:.0f} s", file=sys.stderr, flush=True)
-        if work is not None and len(hist) % CHECKPOINT_SAMPLES == 0:
-            atomic_write_json(work / "history.json", {"run": run, "history": hist, "wall_time_s": elapsed})
-            s.save_checkpoint(work / "checkpoint.npz")
+              f"{s.steps} steps, {work.wall_time_s:.0f} s", file=sys.stderr, flush=True)
+        return {"left": left, "right": right}
 
-    observer = Observer(SAMPLE_TCAP * tc, sample, next_t=hist[-1][0] + SAMPLE_TCAP * tc if hist else 0.0)
-    sim.run(t_caps * tc, [observer], progress=False)
-    h = np.array(hist)
-    last = h[h[:, 0] >= (2.0 / 3.0) * h[-1, 0], 1:].ravel()
+    sim.run(t_caps * tc, [work.observer(SAMPLE_TCAP * tc, sample)], progress=False)
+    t = np.array(work.times)
+    last = np.column_stack([work.series["left"], work.series["right"]])[t >= (2.0 / 3.0) * t[-1]].ravel()
     return {"beta": beta, "theta_young": young, "theta_measured": float(last.mean()), "theta_std": float(last.std()),
             "lifted_off": False, "steps": sim.steps, "geometry": bridge_geometry(dim, gap_dx),
-            "wall_time_s": wall0 + time.perf_counter() - start}
+            "wall_time_s": work.wall_time_s}
 
 
 def main(argv=None) -> int:

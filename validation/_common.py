@@ -90,3 +90,14 @@ def save_figure(fig, path, paths: list) -> None:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     paths.append(path)
+
+
+def save_npz(path, **arrays) -> None:
+    """A run's final state as a compressed ``.npz``, written atomically (a killed run leaves no torn file)."""
+    import io
+
+    from taichi_isph.io import atomic_write_bytes
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    atomic_write_bytes(path, buf.getvalue())

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from validation import _common as cm
-from validation.protocol import Tolerance
+from validation.protocol import Tolerance, params_to_dict
 
 NAME = "capillary_rise"
 REFERENCE = (
@@ -110,6 +110,8 @@ class Params:
     #                     t_max [s] (0: stop at t_end)
     settle_drift: float = 0.005  # the flatness that ends a run with t_max (a fraction of the analytical h̄)
     max_steps: int = 0  # stop after this many steps (0: no limit; smoke only)
+    checkpoint_samples: int = 20  # a checkpoint in the run's folder every this many samples (0: none): a killed run
+    #                               resumes (taichi_isph/resume.py)
     samples: int = 200  # h(t) samples over the run
     average_fraction: float = 0.25  # heights averaged over this last fraction of the run
     dt_safety: float = 1.0  # multiplies every engine time-step limit
@@ -136,6 +138,7 @@ class Params:
             ("t_max", self.t_max == 0 or self.t_max >= self.t_end, "0 (off) or t_max >= t_end"),
             ("settle_drift", 0 < self.settle_drift < 1, "0 < settle_drift < 1"),
             ("samples", self.samples >= 4, "samples >= 4"),
+            ("checkpoint_samples", self.checkpoint_samples >= 0, "checkpoint_samples >= 0 (0: none)"),
             ("average_fraction", 0 < self.average_fraction <= 1, "0 < average_fraction <= 1"),
             ("rho", self.rho > 0, "rho > 0"),
             ("sigma", self.sigma > 0, "sigma > 0"),
@@ -363,32 +366,37 @@ def outer_meniscus_angle(x: np.ndarray, lay: dict, p: Params, level: float, colu
 
 
 def simulate(params: Params, outdir: Path, arch_info) -> dict:
-    from taichi_isph.simulation import Observer
+    from taichi_isph.resume import WorkFolder
 
-    sim, lay = build(params)
+    def start():
+        sim, lay = build(params)
+        return sim, {"lay": lay, "level0": measure(sim.liquid_positions(), lay)["level"]}
+
+    # the run's identity: every parameter but how often it checkpoints
+    run = {k: v for k, v in params_to_dict(params).items() if k != "checkpoint_samples"}
+    work = WorkFolder(outdir, run, params.checkpoint_samples, replace_other=True)
+    sim = work.start(start)
+    lay, level0 = work.extra["lay"], work.extra["level0"]
     dx = lay["dx"]
     h_ref = mean_rise(params)
-    series = {k: [] for k in ("t", "h_mean", "h_bottom", "level", "umax")}
-    level0 = measure(sim.liquid_positions(), lay)["level"]
 
     def sample(s):
         m = measure(s.liquid_positions(), lay)
-        series["t"].append(s.t)
-        series["h_mean"].append(m["gap"] - m["level"])
-        series["h_bottom"].append(m["bottom"] - m["level"])
-        series["level"].append(m["level"])
-        series["umax"].append(s.timestep.vmax)
+        return {"t": s.t, "h_mean": m["gap"] - m["level"], "h_bottom": m["bottom"] - m["level"],
+                "level": m["level"], "umax": s.timestep.vmax}
 
-    every = params.t_end / params.samples
-    observer = Observer(every, sample)
-    sim.run(params.t_end, [observer], max_steps=params.max_steps or None, progress=False)
+    observer = work.observer(params.t_end / params.samples, sample)
+    series = work.series
+    sim.run(params.t_end, [observer], max_steps=(params.max_steps - sim.steps) if params.max_steps else None,
+            progress=False)
     # with t_max (the paper tier): on until the rise is flat, judged by the same drift that is reported
     while sim.t < params.t_max and not abs(cm.window_drift(series["h_mean"], params.average_fraction)) <= (
             params.settle_drift * h_ref):
         sim.run(min(sim.t + 0.25 * params.t_end, params.t_max), [observer], max_steps=params.max_steps or None,
                 progress=False)
     if series["t"][-1] < sim.t:  # the end state is always sampled
-        sample(sim)
+        for k, v in sample(sim).items():
+            series[k].append(v)
     x_final = sim.liquid_positions()
     frac = params.average_fraction
     h_mean = cm.window_mean(series["h_mean"], frac)
@@ -415,7 +423,8 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         "n_particles": sim.n,
         "t_end_s": sim.t,
     }
-    np.savez_compressed(Path(outdir) / "final.npz", x=sim.state()["x"], kind=sim.state()["kind"])
+    cm.save_npz(Path(outdir) / "final.npz", x=sim.state()["x"], kind=sim.state()["kind"])
+    work.finish()
     xc = 0.5 * (lay["x_gap_lo"] + lay["x_gap_hi"])
     level = cm.window_mean(series["level"], frac)
     out = {
@@ -431,7 +440,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         "dx_mm": 1e3 * dx,
         "h_analytic_mm": 1e3 * h_ref,
     }
-    return {"metrics": metrics, "series": out, "diagnostics": sim.diagnostics()}
+    return {"metrics": metrics, "series": out, "diagnostics": sim.diagnostics(), "resume": work.summary()}
 
 
 def reference(params: Params) -> dict:

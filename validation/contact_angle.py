@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from validation import _common as cm
-from validation.protocol import Tolerance
+from validation.protocol import Tolerance, params_to_dict
 
 NAME = "contact_angle"
 REFERENCE = (
@@ -100,6 +100,7 @@ class Params:
     average_fraction: float = 0.25  # θ averaged over this last fraction of the run
     start: str = "auto"  # "auto": half-disc if θ0 ≤ 90 else target cap; "half"; "target"
     max_steps: int = 0  # stop after this many steps (0: no limit; smoke only)
+    checkpoint_tcap: float = 0.5  # a checkpoint in the run's folder this often [t_cap] (0: none): a killed run resumes
     dt_safety: float = 1.0  # multiplies every engine time-step limit
     wetting: str = "calibrated"  # s_sl from the engine's measured θ(β) map (eq. 6 where none), or "young"
     wall_pressure: str = "solved"  # the engine's wall pressure: "solved" (default) or "local" (SimParams.wall_pressure)
@@ -126,6 +127,8 @@ class Params:
             ("average_fraction", 0 < self.average_fraction <= 1, "0 < average_fraction <= 1"),
             ("start", self.start in ("auto", "half", "target"), "'auto', 'half' or 'target'"),
             ("max_steps", self.max_steps >= 0, "max_steps >= 0"),
+            ("checkpoint_tcap", self.checkpoint_tcap == 0 or self.checkpoint_tcap >= self.sample_tcap,
+             "0 (none) or checkpoint_tcap >= sample_tcap"),
         ]
         cm.check_params(self, checks)
 
@@ -249,38 +252,45 @@ def _profile_slice(x: np.ndarray, level: float, dx: float) -> tuple[np.ndarray, 
 
 def simulate(params: Params, outdir: Path, arch_info) -> dict:
     from taichi_isph import scenarios
-    from taichi_isph.simulation import Observer
+    from taichi_isph.resume import WorkFolder
 
     p = params
-    # sessile_drop validates a probe SimParams before it sets the domain; in 3D the 2D defaults of
-    # domain_lo/hi/periodic would fail there, so pass 3-tuples (sessile_drop replaces them)
-    box = {} if p.dim == 2 else {"domain_lo": (0.0,) * 3, "domain_hi": (1.0,) * 3, "periodic": (False,) * 3}
-    sim, level = scenarios.sessile_drop(
-        p.theta0, p.radius_dx, start_angle(p), dx=p.dx, dim=p.dim, rho0=p.rho, sigma=p.sigma, mu=p.mu,
-        profile=p.profile, dt_safety=p.dt_safety, wetting=p.wetting, wall_pressure=p.wall_pressure,
-        wall_slip=p.wall_slip, adhesion_ratio=p.adhesion_ratio, **box,
-    )
+
+    def build():
+        # sessile_drop validates a probe SimParams before it sets the domain; in 3D the 2D defaults of
+        # domain_lo/hi/periodic would fail there, so pass 3-tuples (sessile_drop replaces them)
+        box = {} if p.dim == 2 else {"domain_lo": (0.0,) * 3, "domain_hi": (1.0,) * 3, "periodic": (False,) * 3}
+        sim, level = scenarios.sessile_drop(
+            p.theta0, p.radius_dx, start_angle(p), dx=p.dx, dim=p.dim, rho0=p.rho, sigma=p.sigma, mu=p.mu,
+            profile=p.profile, dt_safety=p.dt_safety, wetting=p.wetting, wall_pressure=p.wall_pressure,
+            wall_slip=p.wall_slip, adhesion_ratio=p.adhesion_ratio, **box,
+        )
+        return sim, {"level": level}
+
+    # the run's identity: every parameter but how often it checkpoints
+    run = {k: v for k, v in params_to_dict(p).items() if k != "checkpoint_tcap"}
+    work = WorkFolder(outdir, run, round(p.checkpoint_tcap / p.sample_tcap), replace_other=True)
+    sim = work.start(build)
+    level = work.extra["level"]
     sp = sim.params
     centre = [0.5 * (sp.domain_lo[a] + sp.domain_hi[a]) if sp.periodic[a] else None for a in range(p.dim)]
     length = [sp.domain_hi[a] - sp.domain_lo[a] if sp.periodic[a] else None for a in range(p.dim)]
     tcap = capillary_time(p)
     keys = ("t", "fit", "cap", "reg_left", "reg_right", "a", "H", "gap", "umax")
-    s = {k: [] for k in keys}
 
     def liquid(sm):
         return cm.unwrap_periodic(sm.liquid_positions(), centre, length)
 
     def sample(sm):
         m = measure(liquid(sm), level, p.dx)
-        s["t"].append(sm.t / tcap)
-        s["umax"].append(sm.timestep.vmax)
-        for k in keys[1:-1]:
-            s[k].append(m[k])
+        return {"t": sm.t / tcap, "umax": sm.timestep.vmax, **{k: m[k] for k in keys[1:-1]}}
 
-    sim.run(p.t_end_tcap * tcap, [Observer(p.sample_tcap * tcap, sample)],
-            max_steps=p.max_steps or None, progress=False)
+    sim.run(p.t_end_tcap * tcap, [work.observer(p.sample_tcap * tcap, sample)],
+            max_steps=(p.max_steps - sim.steps) if p.max_steps else None, progress=False)
+    s = work.series
     if s["t"][-1] < sim.t / tcap:  # the end state is always sampled
-        sample(sim)
+        for k, v in sample(sim).items():
+            s[k].append(v)
 
     x = liquid(sim)
     n_liq = len(x)
@@ -314,7 +324,8 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     R0 = p.radius_dx * p.dx
     cx = x[:, 0].mean()
     st = sim.state()
-    np.savez_compressed(Path(outdir) / "final.npz", x=st["x"], kind=st["kind"], v=st["v"], p=st["p"])
+    cm.save_npz(Path(outdir) / "final.npz", x=st["x"], kind=st["kind"], v=st["v"], p=st["p"])
+    work.finish()
     series = {
         "t_tcap": cm.rounded(s["t"], 5),
         "theta_fit": cm.rounded(s["fit"], 5),
@@ -328,7 +339,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         "R_eq_over_R0": equilibrium_radius(p, n_liq) / R0,
         "dx_over_R0": p.dx / R0,
     }
-    return {"metrics": metrics, "series": series, "diagnostics": sim.diagnostics(),
+    return {"metrics": metrics, "series": series, "diagnostics": sim.diagnostics(), "resume": work.summary(),
             "strengths": {k: getattr(sim.strengths, k) for k in
                           ("s_ll", "s_sl", "kappa", "calibrated", "wetting_calibrated") if hasattr(sim.strengths, k)}}
 

@@ -405,14 +405,27 @@ def execute_one(run: Run, arch: str, precision: str, results_dir, threads: int |
     return result
 
 
+def clear_run_folder(outdir: Path) -> None:
+    """Empty a run's folder for a new start, but for a killed run's resumable state (``taichi_isph.resume``: a case
+    that keeps one resumes from it) and that run's log, which the new start goes on after."""
+    from taichi_isph.resume import CHECKPOINT, PROGRESS
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    keep = (CHECKPOINT, PROGRESS, LOG_FILE) if (outdir / PROGRESS).exists() else ()
+    for entry in outdir.iterdir():
+        if entry.is_dir():
+            shutil.rmtree(entry)
+        elif entry.name not in keep:
+            entry.unlink()
+
+
 def _worker(run_json: str, arch: str, precision: str, results_dir: str, threads: int | None) -> None:
-    """Entry point of a spawned worker: output to the run's log file, then ``execute_one``."""
+    """Entry point of a spawned worker: the run's folder cleared (``clear_run_folder``), output to the run's log
+    file, then ``execute_one``."""
     run = Run.from_json(run_json)
     outdir = run.outdir(results_dir)
-    if outdir.exists():
-        shutil.rmtree(outdir)
-    outdir.mkdir(parents=True)
-    log = open(outdir / LOG_FILE, "w", buffering=1)  # noqa: SIM115 - lives as long as the process
+    clear_run_folder(outdir)
+    log = open(outdir / LOG_FILE, "a", buffering=1)  # noqa: SIM115 - lives as long as the process
     sys.stdout.flush()
     sys.stderr.flush()
     os.dup2(log.fileno(), 1)  # also catches Taichi's C++ output
