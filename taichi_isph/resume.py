@@ -36,27 +36,29 @@ class WorkFolder:
         self.times: list[float] = []  # simulated time of every sample
         self.resumed_from: float | None = None  # the checkpoint's time, where the run resumed
         self._wall0 = 0.0
-        self._start = time.perf_counter()
+        self._start = time.perf_counter()  # reset by start()
 
     def start(self, build: Callable[[], tuple], bodies=None):
         """The run's Simulation: resumed from the folder where it holds this run, else ``build()`` → (sim, extra)
         with ``extra`` a JSON-able dict kept with the series (what the run needs beside the simulation)."""
         from .simulation import Simulation
 
+        saved = None
         if self.path is not None and (self.path / CHECKPOINT).exists() and (self.path / PROGRESS).exists():
-            ckpt, saved = self.path / CHECKPOINT, json.loads((self.path / PROGRESS).read_text())
-            if saved.get("run") != self.run and not self.replace_other:
-                raise ValueError(f"{self.path} holds the run {saved.get('run')}; allowed: a work folder of {self.run} "
-                                 "(or a new one)")
-            if saved.get("run") == self.run:
-                sim = Simulation.from_checkpoint(ckpt, bodies=bodies)
-                keep = sum(1 for t in saved["times"] if t <= sim.t)
-                self.times = saved["times"][:keep]
-                self.series = {k: v[:keep] for k, v in saved["series"].items()}
-                self.extra, self._wall0, self.resumed_from = saved["extra"], saved["wall_time_s"], sim.t
-                self._start = time.perf_counter()
-                return sim
-        sim, self.extra = build()
+            saved = json.loads((self.path / PROGRESS).read_text())
+            if saved.get("run") != self.run:
+                if not self.replace_other:
+                    raise ValueError(f"{self.path} holds the run {saved.get('run')}; allowed: a work folder of "
+                                     f"{self.run} (or a new one)")
+                saved = None
+        if saved is None:
+            sim, self.extra = build()
+        else:
+            sim = Simulation.from_checkpoint(self.path / CHECKPOINT, bodies=bodies)
+            keep = sum(1 for t in saved["times"] if t <= sim.t)
+            self.times = saved["times"][:keep]
+            self.series = {k: v[:keep] for k, v in saved["series"].items()}
+            self.extra, self._wall0, self.resumed_from = saved["extra"], saved["wall_time_s"], sim.t
         self._start = time.perf_counter()
         return sim
 
@@ -71,13 +73,17 @@ class WorkFolder:
         from .simulation import Observer
 
         def fn(sim):
-            for k, v in sample(sim).items():
-                self.series.setdefault(k, []).append(v)
-            self.times.append(sim.t)
+            self.record(sim, sample)
             if self.checkpoint_samples and len(self.times) % self.checkpoint_samples == 0:
                 self.save(sim)
 
         return Observer(every, fn, next_t=self.times[-1] + every if self.times else 0.0)
+
+    def record(self, sim, sample: Callable) -> None:
+        """One sample: ``sample(sim)`` → {key: value} appended to ``self.series``, and its time."""
+        for k, v in sample(sim).items():
+            self.series.setdefault(k, []).append(v)
+        self.times.append(sim.t)
 
     def summary(self) -> dict:
         """For a run's results: where it resumed (simulated time [s], None: it ran in one go) and its wall time."""

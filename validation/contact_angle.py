@@ -289,8 +289,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
             max_steps=(p.max_steps - sim.steps) if p.max_steps else None, progress=False)
     s = work.series
     if s["t"][-1] < sim.t / tcap:  # the end state is always sampled
-        for k, v in sample(sim).items():
-            s[k].append(v)
+        work.record(sim, sample)
 
     x = liquid(sim)
     n_liq = len(x)
