@@ -92,7 +92,8 @@ class WorkFolder:
     def save(self, sim) -> None:
         self.path.mkdir(parents=True, exist_ok=True)
         atomic_write_json(self.path / PROGRESS, {"run": self.run, "times": self.times, "series": self.series,
-                                                 "extra": self.extra, "wall_time_s": self.wall_time_s})
+                                                 "extra": self.extra, "wall_time_s": self.wall_time_s},
+                          indent=None)  # one line: a series may hold a slice of the liquid per sample
         sim.save_checkpoint(self.path / CHECKPOINT)
 
     def finish(self) -> None:

@@ -9,6 +9,7 @@ from conftest import dies_at_call
 
 from taichi_isph import scenarios
 from taichi_isph.resume import CHECKPOINT, PROGRESS, WorkFolder
+from validation._common import FRAMES_DIR
 
 
 def _drop():
@@ -90,8 +91,9 @@ def test_a_run_folder_keeps_only_a_killed_runs_state_for_its_next_start(tmp_path
     for name in (CHECKPOINT, PROGRESS, LOG_FILE, "run_result.json", "final.npz"):
         (tmp_path / name).write_text("x")
     (tmp_path / "frames").mkdir()
+    (tmp_path / FRAMES_DIR).mkdir()  # the VTU series: the resumed run goes on with it
     clear_run_folder(tmp_path)
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([CHECKPOINT, PROGRESS, LOG_FILE])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([CHECKPOINT, PROGRESS, LOG_FILE, FRAMES_DIR])
     (tmp_path / PROGRESS).unlink()  # no resumable state: everything goes
     clear_run_folder(tmp_path)
     assert list(tmp_path.iterdir()) == []
@@ -113,3 +115,55 @@ def test_capillary_rise_case_resumes_in_its_run_folder(ti_cpu, tmp_path, monkeyp
     assert resumed["resume"]["resumed_from_t_s"] > 0
     assert resumed["metrics"] == whole["metrics"]
     assert not (tmp_path / "run" / CHECKPOINT).exists()
+
+
+def test_collision_case_resumes_from_relaxation_and_from_the_collision(ti_cpu, tmp_path, monkeypatch):
+    """The collision (grains held while the drop relaxes, then launched): killed once while relaxing and once
+    after the launch, started again each time, it gives the uninterrupted run's metrics, series, Fig. 4
+    snapshots and VTU frames; the grains' state comes back from the checkpoint."""
+    from validation import collision as co
+
+    p = co.Params(**{**co.TIERS["smoke"], "max_steps": 40, "relax_tcap": 0.1, "sample_dt": 0.02e-6,
+                     "checkpoint_samples": 2, "vtu_frames": 4})
+    whole = co.simulate(p, tmp_path / "whole", None)
+    run, real_save = tmp_path / "run", WorkFolder.save
+    monkeypatch.setattr(WorkFolder, "save", dies_at_call(2, real_save))  # the 2nd relaxation checkpoint
+    with pytest.raises(KeyboardInterrupt):
+        co.simulate(p, run, None)
+    saved = json.loads((run / PROGRESS).read_text())
+    assert saved["times"] == [] and "t_launch" not in saved["extra"]  # killed while relaxing
+    monkeypatch.setattr(WorkFolder, "save", real_save)
+    real = co.classify
+    monkeypatch.setattr(co, "classify", dies_at_call(7, real))  # after the checkpoint at the 6th sample
+    with pytest.raises(KeyboardInterrupt):
+        co.simulate(p, run, None)
+    saved = json.loads((run / PROGRESS).read_text())
+    assert len(saved["times"]) == 6 and "t_launch" in saved["extra"]
+    monkeypatch.setattr(co, "classify", real)
+    resumed = co.simulate(p, run, None)
+    assert resumed["resume"]["resumed_from_t_s"] > 0
+    np.testing.assert_equal(resumed["metrics"], whole["metrics"])  # NaN (no rupture in 40 steps) equal to NaN
+    np.testing.assert_equal(resumed["series"], whole["series"])
+    pvd = [(d / FRAMES_DIR / "particles.pvd").read_text() for d in (tmp_path / "whole", run)]
+    assert pvd[0] == pvd[1] and pvd[0].count("<DataSet") == 2  # the frames at the launch and at the end
+    assert not (run / CHECKPOINT).exists()
+
+
+def test_drainage_case_resumes_in_its_run_folder(ti_cpu, tmp_path, monkeypatch):
+    """The drainage (held grains, the drop falling onto them): killed at its 6th sample, started again, it gives
+    the uninterrupted run's metrics and series, Fig. 6's panels included (chosen at the end from every sample)."""
+    from validation import drainage as dr
+
+    p = dr.Params(**{**dr.TIERS["smoke"], "max_steps": 40, "sample_dt": 0.2e-6, "checkpoint_samples": 2})
+    whole = dr.simulate(p, tmp_path / "whole", None)
+    real = dr.classify
+    monkeypatch.setattr(dr, "classify", dies_at_call(6, real))
+    with pytest.raises(KeyboardInterrupt):
+        dr.simulate(p, tmp_path / "run", None)
+    assert len(json.loads((tmp_path / "run" / PROGRESS).read_text())["times"]) == 4
+    monkeypatch.setattr(dr, "classify", real)
+    resumed = dr.simulate(p, tmp_path / "run", None)
+    assert resumed["resume"]["resumed_from_t_s"] > 0
+    np.testing.assert_equal(resumed["metrics"], whole["metrics"])
+    np.testing.assert_equal(resumed["series"], whole["series"])
+    assert whole["series"]["panels"]["launch"]["x_um"]  # the slices came through

@@ -10,6 +10,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+FRAMES_DIR = "vtu"  # a run folder's VTU series (kept with a killed run's resumable state, runner.clear_run_folder)
+
 
 def check_params(params, checks: Sequence[tuple[str, bool, str]]) -> None:
     """Raise the one-line ``ValueError`` naming the first field of ``params`` whose check failed, with its

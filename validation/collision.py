@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from validation import _common as cm
-from validation.protocol import Tolerance
+from validation.protocol import Tolerance, params_to_dict
 
 NAME = "collision"
 REFERENCE = (
@@ -93,6 +93,8 @@ class Params:
     touch_dx: float = 2.0  # grain-contact distance beyond R [dx]
     satellite_min: int = 3  # particles of the smallest satellite counted
     vtu_frames: int = 20  # VTU frames over the run (0: none)
+    checkpoint_samples: int = 10  # a checkpoint in the run's folder every this many sample_dt (relaxation too; 0:
+    # none): a killed run started again on its folder resumes (taichi_isph.resume)
     max_steps: int = 0  # stop after this many steps in all (0: no limit; smoke only)
     dt_safety: float = 1.0
 
@@ -119,6 +121,7 @@ class Params:
             ("touch_dx", 0.0 < self.touch_dx < 6.0, "0 < touch_dx < 6"),
             ("satellite_min", self.satellite_min >= 1, "satellite_min >= 1"),
             ("vtu_frames", self.vtu_frames >= 0, "vtu_frames >= 0"),
+            ("checkpoint_samples", self.checkpoint_samples >= 0, "checkpoint_samples >= 0 (0: none)"),
             ("max_steps", self.max_steps >= 0, "max_steps >= 0"),
             ("dt_safety", 0 < self.dt_safety <= 4, "0 < dt_safety <= 4"),
         ]
@@ -172,12 +175,12 @@ def _sim_params(p: Params, lo, hi):
                      domain_lo=tuple(lo), domain_hi=tuple(hi), periodic=(False, False, False))
 
 
-def build(p: Params):
-    """(sim, info): the wet grain at the origin with its drop on the −x side, the dry grain on −x, both held."""
+def layout(p: Params):
+    """(bodies, params, (x, kind, body), info): the wet grain at the origin with its drop on the −x side, the dry
+    grain on −x, both held; the particles not yet in a Simulation (a resumed run takes them from its checkpoint)."""
     from taichi_isph import geometry
     from taichi_isph.particles import LIQUID
     from taichi_isph.rigid import Grain, RigidBodies
-    from taichi_isph.simulation import Simulation
 
     R = 0.5 * p.grain_diameter
     probe = _sim_params(p, (0.0,) * 3, (1.0,) * 3)
@@ -208,9 +211,16 @@ def build(p: Params):
     x = np.vstack([liquid, xb])
     kind = np.r_[np.full(len(liquid), LIQUID, np.int32), kb]
     body = np.r_[np.full(len(liquid), -1, np.int32), bb]
-    sim = Simulation(params, x, kind, body=body, bodies=bodies)
     info = {"R": R, "gap0": gap0, "lens": lens, "n_liquid": len(liquid), "volume": len(liquid) * p.dx**3}
-    return sim, info
+    return bodies, params, (x, kind, body), info
+
+
+def build(p: Params):
+    """(sim, info): :func:`layout` in a Simulation."""
+    from taichi_isph.simulation import Simulation
+
+    bodies, params, (x, kind, body), info = layout(p)
+    return Simulation(params, x, kind, body=body, bodies=bodies), info
 
 
 # -- measurement -----------------------------------------------------------------------------------
@@ -242,75 +252,105 @@ def _slice(x: np.ndarray, dx: float) -> np.ndarray:
 
 def simulate(params: Params, outdir: Path, arch_info) -> dict:
     from taichi_isph.io import PvdSeries
+    from taichi_isph.resume import WorkFolder
+    from taichi_isph.simulation import Simulation
 
     p = params
-    sim, info = build(p)
-    bodies = sim.bodies
+    bodies, sim_params, (x0, kind0, body0), info = layout(p)
     R = info["R"]
     outdir = Path(outdir)
-    vtu = PvdSeries(outdir / "vtu", "particles") if p.vtu_frames else None
+    # the run's identity: every parameter but how often it checkpoints
+    run = {k: v for k, v in params_to_dict(p).items() if k != "checkpoint_samples"}
+    work = WorkFolder(outdir, run, p.checkpoint_samples, replace_other=True)
+    sim = work.start(lambda: (Simulation(sim_params, x0, kind0, body=body0, bodies=bodies), {}), bodies=bodies)
     m_l = sim.params.mass
     tcap = math.sqrt(p.rho * info["lens"]["Rd"] ** 3 / p.sigma)
+    vtu = PvdSeries(outdir / cm.FRAMES_DIR, "particles") if p.vtu_frames else None
+    if vtu is not None:  # a resumed run drops the frames written after its checkpoint, a new one all
+        vtu.truncate(sim.t if work.resumed_from is not None else -math.inf)
+    frame_dt = (p.t_max / p.vtu_frames) if p.vtu_frames else math.inf
+    chunk = p.checkpoint_samples * p.sample_dt or math.inf
 
     def run_to(t):
         left = None if not p.max_steps else max(p.max_steps - sim.steps, 0)
         if left == 0:
             return False
-        sim.run(t, max_steps=left, progress=False)
+        sim.run(t, max_steps=left, progress=False)  # Δt is never cut at t: the chunks do not change the steps
         return True
 
-    run_to(p.relax_tcap * tcap)
-    t_launch = sim.t
-    bodies.set_velocity(WET, (0.0, 0.0, 0.0))
-    bodies.set_velocity(DRY, (p.v0, 0.0, 0.0))
-
     def momentum():
-        s = sim.state()
-        liq = s["kind"] == 0
+        st = sim.state()
+        liq = st["kind"] == 0
         pl, _ = bodies.momentum()
-        return pl + m_l * s["v"][liq].sum(axis=0)
+        return pl + m_l * st["v"][liq].sum(axis=0)
 
-    p_start = momentum()
-    keys = ("t", "vr", "sep", "bridge", "wet", "dry", "satellites", "satellite_particles", "specks", "inside")
-    s = {k: [] for k in keys}
-    snaps = []
-    frame_dt = (p.t_max / p.vtu_frames) if p.vtu_frames else math.inf
-    next_frame = sim.t
-    t_rupture = math.nan
-    formed = False
+    if "t_launch" not in work.extra:  # relaxation with both grains held, a checkpoint every chunk
+        t_relax = p.relax_tcap * tcap
+        while sim.t < t_relax and run_to(min(sim.t + chunk, t_relax)):
+            if p.checkpoint_samples:
+                work.save(sim)
+        bodies.set_velocity(WET, (0.0, 0.0, 0.0))
+        bodies.set_velocity(DRY, (p.v0, 0.0, 0.0))
+        work.extra.update(t_launch=sim.t, p_start=momentum().tolist())
+    t_launch, p_start = work.extra["t_launch"], np.asarray(work.extra["p_start"])
+    s = work.series
+    # the snapshots of Fig. 4 kept as the run goes (in work.extra, with its checkpoints): launch, the closest
+    # approach, the last bridged sample (frozen at the rupture) and the end. A resumed run samples again what
+    # followed its checkpoint, bit for bit, so a snapshot saved from one of those samples is the one it retakes
+    snaps = work.extra.setdefault("snaps", {})
 
-    def sample():
+    def snapshot(x, g):
+        return {"t_us": 1e6 * (sim.t - t_launch), "x_um": cm.rounded(1e6 * x[:, 0], 5),
+                "y_um": cm.rounded(1e6 * x[:, 1], 5), "centres_um": (1e6 * g[:, :2]).round(4).tolist()}
+
+    def ruptured_at(series):
+        """The first sample without a bridge after one formed (NaN: not yet)."""
+        b = np.asarray(series.get("bridge", []))
+        formed = np.flatnonzero(b > 0)
+        after = np.flatnonzero(b[formed[0]:] == 0) + formed[0] if formed.size else np.array([], int)
+        return float(series["t"][after[0]]) if after.size else math.nan
+
+    def sample(_sim):
         g = bodies.state()
         d = g["x"][WET] - g["x"][DRY]
         n = d / np.linalg.norm(d)
-        vr = float((g["u"][DRY] - g["u"][WET]) @ n) / p.v0
         x = sim.liquid_positions()
         c = classify(x, g["x"], R, p)
-        s["t"].append(sim.t - t_launch)
-        s["vr"].append(vr)
-        s["sep"].append(float(np.linalg.norm(d)) - 2.0 * R)
-        for k in ("bridge", "wet", "dry", "satellites", "satellite_particles", "specks"):
-            s[k].append(c[k])
-        s["inside"].append(c["inside_grains"])
-        snaps.append((sim.t - t_launch, _slice(x, p.dx), g["x"][:, :2].copy()))
+        sep = float(np.linalg.norm(d)) - 2.0 * R
+        cut = _slice(x, p.dx)
+        if not s:
+            snaps["launch"] = snapshot(cut, g["x"])
+        if sep < work.extra.get("closest_sep", math.inf):  # the first sample of the smallest separation
+            snaps["closest"], work.extra["closest_sep"] = snapshot(cut, g["x"]), sep
+        if c["bridge"] > 0 and math.isnan(ruptured_at(s)):
+            snaps["rupture"] = snapshot(cut, g["x"])
+        snaps["end"] = snapshot(cut, g["x"])
+        return {"t": sim.t - t_launch, "vr": float((g["u"][DRY] - g["u"][WET]) @ n) / p.v0, "sep": sep,
+                **{k: c[k] for k in ("bridge", "wet", "dry", "satellites", "satellite_particles", "specks")},
+                "inside": c["inside_grains"]}
 
-    sample()
-    stop_at = t_launch + p.t_max
-    while sim.t < stop_at - 1e-15:
+    if not s:
+        work.record(sim, sample)
+    next_frame = vtu.frames[-1].time + frame_dt if vtu is not None and vtu.frames else sim.t
+    while True:
+        t_rupture = ruptured_at(s)
+        stop_at = t_launch + p.t_max if math.isnan(t_rupture) else min(t_launch + p.t_max,
+                                                                         t_launch + t_rupture + p.post_rupture)
+        if sim.t >= stop_at - 1e-15:
+            break
         if vtu is not None and sim.t >= next_frame - 1e-15:
             vtu.add(sim.t, *sim.vtu_fields())
             next_frame = sim.t + frame_dt
         if not run_to(min(sim.t + p.sample_dt, stop_at)):
             break
-        sample()
-        if s["bridge"][-1] > 0:
-            formed = True
-        elif formed and math.isnan(t_rupture):
-            t_rupture = s["t"][-1]
-            stop_at = min(stop_at, sim.t + p.post_rupture)
+        work.record(sim, sample)
+        if p.checkpoint_samples and len(work.times) % p.checkpoint_samples == 0:
+            work.save(sim)
     if vtu is not None:
         vtu.add(sim.t, *sim.vtu_fields())
     p_end = momentum()
+    work.finish()
+    t_rupture = ruptured_at(s)
 
     t = np.asarray(s["t"])
     vr = np.asarray(s["vr"])
@@ -352,21 +392,17 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         "steps": float(sim.steps),
         "t_run_us": 1e6 * (sim.t - t_launch),
     }
-    # snapshots for Fig. 4: launch, closest approach, the last bridged sample before rupture, the end
-    picks = {"launch": 0, "closest": int(np.argmin(sep)), "end": len(snaps) - 1}
-    if ruptured:
-        picks["rupture"] = max(i_rup - 1, 0)
     series = {
         "t_us": cm.rounded(1e6 * t, 5),
         "vr": cm.rounded(vr, 5),
         "separation_um": cm.rounded(1e6 * sep, 5),
         "bridge": s["bridge"], "wet": s["wet"], "dry": s["dry"], "satellites": s["satellites"],
         "R_um": 1e6 * R,
-        "snapshots": {name: {"t_us": 1e6 * snaps[i][0], "x_um": cm.rounded(1e6 * snaps[i][1][:, 0], 5),
-                             "y_um": cm.rounded(1e6 * snaps[i][1][:, 1], 5),
-                             "centres_um": (1e6 * snaps[i][2]).round(4).tolist()} for name, i in picks.items()},
+        # Fig. 4: launch, closest approach, the last bridged sample before the rupture (if any), the end
+        "snapshots": {k: snaps[k] for k in ("launch", "closest", "rupture", "end") if k in snaps and
+                      (ruptured or k != "rupture")},
     }
-    return {"metrics": metrics, "series": series, "diagnostics": sim.diagnostics()}
+    return {"metrics": metrics, "series": series, "diagnostics": sim.diagnostics(), "resume": work.summary()}
 
 
 def reference(params: Params) -> dict:

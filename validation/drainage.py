@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from validation import _common as cm
-from validation.protocol import Tolerance
+from validation.protocol import Tolerance, params_to_dict
 
 NAME = "drainage"
 REFERENCE = (
@@ -83,6 +83,8 @@ class Params:
     touch_dx: float = 2.0  # grain-contact distance beyond R [dx]
     stem_fraction: float = 0.05  # smallest drained cluster that marks the stem rupture (fraction of the drop)
     vtu_frames: int = 30
+    checkpoint_samples: int = 10  # a checkpoint in the run's folder every this many samples (0: none): a killed
+    # run started again on its folder resumes (taichi_isph.resume)
     max_steps: int = 0  # stop after this many steps (0: no limit; smoke only)
     dt_safety: float = 1.0
 
@@ -106,6 +108,7 @@ class Params:
             ("touch_dx", 0.0 < self.touch_dx < 6.0, "0 < touch_dx < 6"),
             ("stem_fraction", 0.0 < self.stem_fraction < 1.0, "0 < stem_fraction < 1"),
             ("vtu_frames", self.vtu_frames >= 0, "vtu_frames >= 0"),
+            ("checkpoint_samples", self.checkpoint_samples >= 0, "checkpoint_samples >= 0 (0: none)"),
             ("max_steps", self.max_steps >= 0, "max_steps >= 0"),
             ("dt_safety", 0 < self.dt_safety <= 4, "0 < dt_safety <= 4"),
         ]
@@ -133,13 +136,13 @@ def weber(p: Params) -> float:
 # -- set-up ----------------------------------------------------------------------------------------
 
 
-def build(p: Params):
-    """(sim, info): grains at (±(R + g/2), 0, 0), held; the drop above the gap, falling."""
+def layout(p: Params):
+    """(bodies, params, (x, kind, body, v), info): grains at (±(R + g/2), 0, 0), held; the drop above the gap,
+    falling; the particles not yet in a Simulation (a resumed run takes them from its checkpoint)."""
     from taichi_isph import geometry
     from taichi_isph.params import SimParams
     from taichi_isph.particles import LIQUID
     from taichi_isph.rigid import Grain, RigidBodies
-    from taichi_isph.simulation import Simulation
 
     R = 0.5 * p.grain_diameter
     Rd = p.drop_radius_over_r * R
@@ -161,9 +164,17 @@ def build(p: Params):
     body = np.r_[np.full(len(drop), -1, np.int32), bb]
     v = np.zeros_like(x)
     v[: len(drop), 2] = -p.v0
-    sim = Simulation(params, x, kind, v=v, body=body, bodies=bodies)
     centres = np.array([g.centre for g in grains], float)
-    return sim, {"R": R, "Rd": Rd, "centres": centres, "n_liquid": len(drop), "gap": p.gap_over_r * R}
+    info = {"R": R, "Rd": Rd, "centres": centres, "n_liquid": len(drop), "gap": p.gap_over_r * R}
+    return bodies, params, (x, kind, body, v), info
+
+
+def build(p: Params):
+    """(sim, info): :func:`layout` in a Simulation."""
+    from taichi_isph.simulation import Simulation
+
+    bodies, params, (x, kind, body, v), info = layout(p)
+    return Simulation(params, x, kind, v=v, body=body, bodies=bodies), info
 
 
 # -- measurement -----------------------------------------------------------------------------------
@@ -223,40 +234,43 @@ def _slice(x: np.ndarray, dx: float) -> np.ndarray:
 def simulate(params: Params, outdir: Path, arch_info) -> dict:
     from taichi_isph.io import PvdSeries
     from taichi_isph.particles import LIQUID
+    from taichi_isph.resume import WorkFolder
+    from taichi_isph.simulation import Simulation
 
     p = params
-    sim, info = build(p)
+    bodies, sim_params, (x0, kind0, body0, v0), info = layout(p)
     R, centres, n0 = info["R"], info["centres"], info["n_liquid"]
     outdir = Path(outdir)
-    vtu = PvdSeries(outdir / "vtu", "particles") if p.vtu_frames else None
+    # the run's identity: every parameter but how often it checkpoints
+    run = {k: v for k, v in params_to_dict(p).items() if k != "checkpoint_samples"}
+    work = WorkFolder(outdir, run, p.checkpoint_samples, replace_other=True)
+    sim = work.start(lambda: (Simulation(sim_params, x0, kind0, v=v0, body=body0, bodies=bodies), {}),
+                     bodies=bodies)
+    vtu = PvdSeries(outdir / cm.FRAMES_DIR, "particles") if p.vtu_frames else None
+    if vtu is not None:  # a resumed run drops the frames written after its checkpoint, a new one all
+        vtu.truncate(sim.t if work.resumed_from is not None else -math.inf)
     frame_dt = p.t_end / p.vtu_frames if p.vtu_frames else math.inf
-    next_frame = 0.0
-    keys = ("t", "bridge", "grain0", "grain1", "drained", "largest_drained", "satellites", "inside",
-            "zmin_gap", "zmin", "contact")
-    s = {k: [] for k in keys}
-    rho_ref = math.nan  # interior density after the first sample interval (ρ is first summed in step 1)
-    snaps = []
+    next_frame = vtu.frames[-1].time + frame_dt if vtu is not None and vtu.frames else 0.0
     half_gap = 0.5 * info["gap"]
 
-    def sample():
-        nonlocal rho_ref
+    def sample(_sim):
         st = sim.state()
         liq = st["kind"] == LIQUID
         x = st["x"][liq]
         c = classify(x, centres, R, p)
-        s["t"].append(sim.t)
-        for k in ("bridge", "grain0", "grain1", "drained", "largest_drained", "satellites", "inside"):
-            s[k].append(c[k])
+        if len(work.times) == 1:  # interior density after the first sample interval (ρ is first summed in step 1)
+            work.extra["rho_ref"] = interior_density(st, sim.params.h, p)
         in_gap = np.abs(x[:, 0]) < half_gap
-        s["zmin_gap"].append(float(x[in_gap, 2].min()) if np.any(in_gap) else math.inf)
-        s["zmin"].append(float(x[:, 2].min()))
-        if len(s["t"]) == 2:
-            rho_ref = interior_density(st, sim.params.h, p)
         d = min(float(np.linalg.norm(x - cc, axis=1).min()) for cc in centres)
-        s["contact"].append(d < R + p.touch_dx * p.dx)
-        snaps.append((sim.t, _slice(x, p.dx)))
+        cut = _slice(x, p.dx)  # every sample's (Fig. 6's panels are chosen at the end)
+        return {"t": sim.t, **{k: c[k] for k in ("bridge", "grain0", "grain1", "drained", "largest_drained",
+                                                  "satellites", "inside")},
+                "zmin_gap": float(x[in_gap, 2].min()) if np.any(in_gap) else math.inf,
+                "zmin": float(x[:, 2].min()), "contact": bool(d < R + p.touch_dx * p.dx),
+                "slice_x_um": cm.rounded(1e6 * cut[:, 0], 5), "slice_z_um": cm.rounded(1e6 * cut[:, 1], 5)}
 
-    sample()
+    if not work.times:
+        work.record(sim, sample)
     while sim.t < p.t_end - 1e-15:
         if vtu is not None and sim.t >= next_frame - 1e-15:
             vtu.add(sim.t, *sim.vtu_fields())
@@ -265,9 +279,13 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         if left == 0:
             break
         sim.run(min(sim.t + p.sample_dt, p.t_end), max_steps=left, progress=False)
-        sample()
+        work.record(sim, sample)
+        if p.checkpoint_samples and len(work.times) % p.checkpoint_samples == 0:
+            work.save(sim)
     if vtu is not None:
         vtu.add(sim.t, *sim.vtu_fields())
+    work.finish()
+    s, rho_ref = work.series, work.extra.get("rho_ref", math.nan)
 
     t = np.asarray(s["t"])
     frac = {k: np.asarray(s[k], float) / n0 for k in ("bridge", "grain0", "grain1", "drained", "satellites")}
@@ -318,8 +336,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     for name, tt in times.items():
         if math.isfinite(tt):
             i = int(np.argmin(np.abs(t - tt)))
-            panels[name] = {"t_us": 1e6 * snaps[i][0], "x_um": cm.rounded(1e6 * snaps[i][1][:, 0], 5),
-                            "z_um": cm.rounded(1e6 * snaps[i][1][:, 1], 5)}
+            panels[name] = {"t_us": 1e6 * s["t"][i], "x_um": s["slice_x_um"][i], "z_um": s["slice_z_um"][i]}
     series = {
         "t_us": cm.rounded(1e6 * t, 5),
         **{f"{k}_fraction": cm.rounded(v, 5) for k, v in frac.items()},
@@ -327,7 +344,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         "centres_um": (1e6 * centres).round(4).tolist(),
         "panels": panels,
     }
-    return {"metrics": metrics, "series": series, "diagnostics": sim.diagnostics()}
+    return {"metrics": metrics, "series": series, "diagnostics": sim.diagnostics(), "resume": work.summary()}
 
 
 def reference(params: Params) -> dict:

@@ -407,15 +407,19 @@ def execute_one(run: Run, arch: str, precision: str, results_dir, threads: int |
 
 def clear_run_folder(outdir: Path) -> None:
     """Empty a run's folder for a new start, but for a killed run's resumable state (``taichi_isph.resume``: a case
-    that keeps one resumes from it) and that run's log, which the new start goes on after."""
+    that keeps one resumes from it), its VTU series (the resumed run drops the frames after its checkpoint) and
+    that run's log, which the new start goes on after."""
     from taichi_isph.resume import CHECKPOINT, PROGRESS
+    from validation._common import FRAMES_DIR
 
     outdir.mkdir(parents=True, exist_ok=True)
-    keep = (CHECKPOINT, PROGRESS, LOG_FILE) if (outdir / PROGRESS).exists() else ()
+    keep = (CHECKPOINT, PROGRESS, LOG_FILE, FRAMES_DIR) if (outdir / PROGRESS).exists() else ()
     for entry in outdir.iterdir():
+        if entry.name in keep:
+            continue
         if entry.is_dir():
             shutil.rmtree(entry)
-        elif entry.name not in keep:
+        else:
             entry.unlink()
 
 
