@@ -394,8 +394,6 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
             params.settle_drift * h_ref):
         sim.run(min(sim.t + 0.25 * params.t_end, params.t_max), [observer], max_steps=params.max_steps or None,
                 progress=False)
-    if series["t"][-1] < sim.t:  # the end state is always sampled
-        work.record(sim, sample)
     x_final = sim.liquid_positions()
     frac = params.average_fraction
     h_mean = cm.window_mean(series["h_mean"], frac)

@@ -288,8 +288,6 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     sim.run(p.t_end_tcap * tcap, [work.observer(p.sample_tcap * tcap, sample)],
             max_steps=(p.max_steps - sim.steps) if p.max_steps else None, progress=False)
     s = work.series
-    if s["t"][-1] < sim.t / tcap:  # the end state is always sampled
-        work.record(sim, sample)
 
     x = liquid(sim)
     n_liq = len(x)
