@@ -224,7 +224,8 @@ class Simulation:
         has_grains = "grain_x_cm" in arrays
         if has_grains and bodies is None:
             raise ValueError(f"checkpoint {path} holds {len(arrays['grain_x_cm'])} rigid grains; allowed: "
-                             f"pass bodies= a RigidBodies built as for the original run")
+                             f"pass bodies= a RigidBodies built as for the original run (a validation case's "
+                             f"run folder: run the same case line again, it resumes)")
         if bodies is not None and not has_grains:
             raise ValueError(f"checkpoint {path} holds no rigid grains; allowed: bodies=None")
         sim = cls(params, arrays["x"], arrays["kind"], v=arrays["v"], body=arrays["body"], p=arrays["p"],
