@@ -205,11 +205,23 @@ def test_emitted_plan_runs_line_by_line_then_collects(toy_env, tmp_path, capsys)
     assert [Run.from_json(line).label for line in lines] == ["v0=10", "v0=20"]
     collect_main = __import__("validation.collect").collect.main
     assert collect_main([str(plan_file), "--results-dir", str(res)]) == 1  # not run yet: failed runs
+    capsys.readouterr()
+    first = Run.from_json(lines[0]).outdir(res)  # a killed run's resumable state (taichi_isph.resume)
+    first.mkdir(parents=True)
+    (first / "progress.json").write_text(json.dumps({"times": [0.5, 1.0], "series": {"x": [1.0, 2.5]},
+                                                     "wall_time_s": 7200.0, "run": {}, "extra": {}}))
+    assert collect_main([str(plan_file), "--results-dir", str(res), "--status"]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        "projectile/smoke/v0=10: resumable at t = 1 s, 2 samples, 2.00 h of wall time so far; last sample: x 2.5",
+        "projectile/smoke/v0=20: not started"]
     for line in lines:
         proc = subprocess.run([sys.executable, "-m", "validation.run_one", "-", "--results-dir", str(res),
                                "--threads", "1"], input=line, capture_output=True, text=True, timeout=60)
         assert proc.returncode == 0, proc.stderr
     assert collect_main([str(plan_file), "--results-dir", str(res)]) == 0
+    capsys.readouterr()
+    assert collect_main([str(plan_file), "--results-dir", str(res), "--status"]) == 0
+    assert capsys.readouterr().out.split() == ["projectile/smoke/v0=10:", "done", "projectile/smoke/v0=20:", "done"]
     data = json.loads((res / "projectile" / "smoke.json").read_text())
     assert data["passed"] and sorted(data["params"]) == ["v0=10", "v0=20"]
     assert data["params"]["v0=20"]["v0"] == 20.0

@@ -405,6 +405,28 @@ def execute_one(run: Run, arch: str, precision: str, results_dir, threads: int |
     return result
 
 
+def run_status(run: Run, results_dir) -> str:
+    """One line on where ``run`` stands in ``results_dir``: done (its ``run_result.json``), resumable (a killed or
+    running run's ``progress.json``: its samples, simulated time, wall time and last sample), or not started."""
+    from taichi_isph.resume import PROGRESS
+
+    outdir = run.outdir(results_dir)
+    name = f"{run.case}/{run.tier}/{run.label}"
+    if (outdir / RUN_RESULT).exists():
+        return f"{name}: done"
+    try:
+        saved = json.loads((outdir / PROGRESS).read_text())
+    except FileNotFoundError:
+        return f"{name}: not started"
+    except (OSError, ValueError) as exc:
+        return f"{name}: unreadable {PROGRESS} ({' '.join(str(exc).split())})"
+    last = {k: v[-1] for k, v in saved["series"].items() if v and isinstance(v[-1], int | float)}
+    shown = ", ".join(f"{k} {v:.4g}" for k, v in list(last.items())[:6])
+    times = saved["times"]
+    return (f"{name}: resumable at t = {times[-1] if times else 0.0:.4g} s, {len(times)} samples, "
+            f"{saved['wall_time_s'] / 3600:.2f} h of wall time so far" + (f"; last sample: {shown}" if shown else ""))
+
+
 def clear_run_folder(outdir: Path) -> None:
     """Empty a run's folder for a new start, but for a killed run's resumable state (``taichi_isph.resume``: a case
     that keeps one resumes from it), its VTU series (the resumed run drops the frames after its checkpoint) and
