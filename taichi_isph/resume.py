@@ -72,12 +72,15 @@ class WorkFolder:
         ``self.series``) and keeps the folder's state every ``checkpoint_samples`` samples."""
         from .simulation import Observer
 
-        def fn(sim):
-            self.record(sim, sample)
-            if self.checkpoint_samples and len(self.times) % self.checkpoint_samples == 0:
-                self.save(sim)
+        return Observer(every, lambda sim: self.take(sim, sample),
+                        next_t=self.times[-1] + every if self.times else 0.0)
 
-        return Observer(every, fn, next_t=self.times[-1] + every if self.times else 0.0)
+    def take(self, sim, sample: Callable) -> None:
+        """One sample (:meth:`record`), then the folder's state kept if it is a checkpoint's sample (the observer's
+        call; a run that drives its own loop calls it after each sample interval)."""
+        self.record(sim, sample)
+        if self.checkpoint_samples and len(self.times) % self.checkpoint_samples == 0:
+            self.save(sim)
 
     def record(self, sim, sample: Callable) -> None:
         """One sample: ``sample(sim)`` → {key: value} appended to ``self.series``, and its time."""

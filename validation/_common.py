@@ -13,6 +13,19 @@ import numpy as np
 FRAMES_DIR = "vtu"  # a run folder's VTU series (kept with a killed run's resumable state, runner.clear_run_folder)
 
 
+def frame_series(outdir, work, sim, frame_dt: float):
+    """(series, next frame time): the run folder's VTU series of ``work`` (a ``taichi_isph.resume.WorkFolder``): a
+    resumed run keeps the frames up to its checkpoint and goes on after the last, a new run starts it empty at
+    ``sim.t``."""
+    from pathlib import Path
+
+    from taichi_isph.io import PvdSeries
+
+    vtu = PvdSeries(Path(outdir) / FRAMES_DIR, "particles")
+    vtu.truncate(work.resumed_from if work.resumed_from is not None else -math.inf)
+    return vtu, (vtu.frames[-1].time + frame_dt if vtu.frames else sim.t)
+
+
 def check_params(params, checks: Sequence[tuple[str, bool, str]]) -> None:
     """Raise the one-line ``ValueError`` naming the first field of ``params`` whose check failed, with its
     allowed range; ``checks`` = [(field name, ok, allowed), ...] (used by each case's ``Params``)."""

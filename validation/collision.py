@@ -251,7 +251,6 @@ def _slice(x: np.ndarray, dx: float) -> np.ndarray:
 
 
 def simulate(params: Params, outdir: Path, arch_info) -> dict:
-    from taichi_isph.io import PvdSeries
     from taichi_isph.resume import WorkFolder
     from taichi_isph.simulation import Simulation
 
@@ -265,9 +264,6 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     sim = work.start(lambda: (Simulation(sim_params, x0, kind0, body=body0, bodies=bodies), {}), bodies=bodies)
     m_l = sim.params.mass
     tcap = math.sqrt(p.rho * info["lens"]["Rd"] ** 3 / p.sigma)
-    vtu = PvdSeries(outdir / cm.FRAMES_DIR, "particles") if p.vtu_frames else None
-    if vtu is not None:  # a resumed run drops the frames written after its checkpoint, a new one all
-        vtu.truncate(sim.t if work.resumed_from is not None else -math.inf)
     frame_dt = (p.t_max / p.vtu_frames) if p.vtu_frames else math.inf
     chunk = p.checkpoint_samples * p.sample_dt or math.inf
 
@@ -331,7 +327,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
 
     if not s:
         work.record(sim, sample)
-    next_frame = vtu.frames[-1].time + frame_dt if vtu is not None and vtu.frames else sim.t
+    vtu, next_frame = cm.frame_series(outdir, work, sim, frame_dt) if p.vtu_frames else (None, math.inf)
     while True:
         t_rupture = ruptured_at(s)
         stop_at = t_launch + p.t_max if math.isnan(t_rupture) else min(t_launch + p.t_max,
@@ -343,9 +339,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
             next_frame = sim.t + frame_dt
         if not run_to(min(sim.t + p.sample_dt, stop_at)):
             break
-        work.record(sim, sample)
-        if p.checkpoint_samples and len(work.times) % p.checkpoint_samples == 0:
-            work.save(sim)
+        work.take(sim, sample)
     if vtu is not None:
         vtu.add(sim.t, *sim.vtu_fields())
     p_end = momentum()

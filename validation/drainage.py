@@ -232,7 +232,6 @@ def _slice(x: np.ndarray, dx: float) -> np.ndarray:
 
 
 def simulate(params: Params, outdir: Path, arch_info) -> dict:
-    from taichi_isph.io import PvdSeries
     from taichi_isph.particles import LIQUID
     from taichi_isph.resume import WorkFolder
     from taichi_isph.simulation import Simulation
@@ -246,11 +245,8 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
     work = WorkFolder(outdir, run, p.checkpoint_samples, replace_other=True)
     sim = work.start(lambda: (Simulation(sim_params, x0, kind0, v=v0, body=body0, bodies=bodies), {}),
                      bodies=bodies)
-    vtu = PvdSeries(outdir / cm.FRAMES_DIR, "particles") if p.vtu_frames else None
-    if vtu is not None:  # a resumed run drops the frames written after its checkpoint, a new one all
-        vtu.truncate(sim.t if work.resumed_from is not None else -math.inf)
     frame_dt = p.t_end / p.vtu_frames if p.vtu_frames else math.inf
-    next_frame = vtu.frames[-1].time + frame_dt if vtu is not None and vtu.frames else 0.0
+    vtu, next_frame = cm.frame_series(outdir, work, sim, frame_dt) if p.vtu_frames else (None, math.inf)
     half_gap = 0.5 * info["gap"]
 
     def sample(_sim):
@@ -279,9 +275,7 @@ def simulate(params: Params, outdir: Path, arch_info) -> dict:
         if left == 0:
             break
         sim.run(min(sim.t + p.sample_dt, p.t_end), max_steps=left, progress=False)
-        work.record(sim, sample)
-        if p.checkpoint_samples and len(work.times) % p.checkpoint_samples == 0:
-            work.save(sim)
+        work.take(sim, sample)
     if vtu is not None:
         vtu.add(sim.t, *sim.vtu_fields())
     work.finish()
